@@ -22,8 +22,8 @@ when it does not.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import os
+import sys
 
 EGL_LIBRARY_NAMES = ("libEGL.so.1", "libEGL.so")
 """Sonames tried for EGL (Debian: ``libegl1``, plus ``libegl-mesa0`` for software EGL)."""
@@ -51,22 +51,16 @@ def find_egl_library() -> str | None:
 
 
 def find_osmesa_library() -> str | None:
-    """The soname of a loadable libOSMesa, or None.
-
-    PyOpenGL honours ``PYOPENGL_OSMESA_LIBRARY`` (a path); we try it first.
-    """
-    custom = os.environ.get("PYOPENGL_OSMESA_LIBRARY")
-    names = ((custom,) if custom else ()) + OSMESA_LIBRARY_NAMES
-    return _find_loadable(names)
+    """The soname of a loadable libOSMesa, or None."""
+    return _find_loadable(OSMESA_LIBRARY_NAMES)
 
 
 def choose_backend(environ: "os._Environ[str] | dict[str, str]" = os.environ) -> tuple[str, str]:
     """Decide the backend and why, and write it into ``environ``.
 
     Returns ``(backend, reason)``; ``backend`` is the value of ``MUJOCO_GL``
-    from now on. Idempotent: a second call sees the first one's choice as
-    "set by the user" and keeps it, which is right, since by then mujoco may
-    already have read it.
+    from now on. A second call sees the first one's choice as set by the
+    user and keeps it, which is right: by then mujoco may have read it.
     """
     user_choice = environ.get("MUJOCO_GL", "").strip().lower()
     if user_choice:
@@ -76,6 +70,10 @@ def choose_backend(environ: "os._Environ[str] | dict[str, str]" = os.environ) ->
     else:
         backend = "osmesa"
         reason = "libEGL does not load, so software rendering through OSMesa"
+    if not user_choice and "mujoco" in sys.modules:
+        # Too late for mujoco.GLContext, but gymnasium reads MUJOCO_GL again
+        # each time it makes a renderer, so choosing still helps.
+        reason += "; mujoco was imported before dh2_lite: import dh2_lite first"
     environ["MUJOCO_GL"] = backend
     platform = _PYOPENGL_PLATFORM_FOR.get(backend)
     if platform is not None and not environ.get("PYOPENGL_PLATFORM"):

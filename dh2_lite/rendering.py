@@ -1,0 +1,237 @@
+"""Frames, episodes and videos: the one place the course renders.
+
+Notebooks call ``render_episode`` then ``show_video``; commands call
+``save_video``. Everything goes through ``check_rendering`` first, which turns
+the errors a broken set-up produces deep inside OpenGL (``AttributeError:
+'NoneType' object has no attribute 'glGetError'``, ``mujoco.FatalError``) into
+one ``UserError`` sentence that says what to install.
+
+Which OpenGL backend renders was decided when ``dh2_lite`` was imported (see
+``dh2_lite.gl_backend``). Videos are written by mediapy, which needs an
+``ffmpeg`` program; we point it at the binary the ``imageio-ffmpeg`` wheel
+ships, so no system ffmpeg is needed.
+"""
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Sequence
+
+import numpy as np
+
+from dh2_lite import gl_backend
+from dh2_lite.errors import UserError
+
+if TYPE_CHECKING:
+    import gymnasium
+
+Policy = Callable[[dict], np.ndarray]
+"""Maps the env's observation dict (``observation``, ``achieved_goal``,
+``desired_goal``) to an action array of shape ``(action_dim,)``."""
+
+_BACKEND_ADVICE = {
+    "egl": "install Debian's libegl1 and libegl-mesa0 (apt-get install libegl1 libegl-mesa0) "
+    "or set MUJOCO_GL=osmesa",
+    "osmesa": "install Debian's libosmesa6: apt-get install libosmesa6",
+    "glfw": "GLFW needs a display, so on a machine without one unset MUJOCO_GL "
+    "or set MUJOCO_GL=egl or MUJOCO_GL=osmesa",
+}
+_PYOPENGL_PLATFORM_FOR = {"egl": "egl", "osmesa": "osmesa"}
+_LIBRARY_FINDERS = {
+    "egl": gl_backend.find_egl_library,
+    "osmesa": gl_backend.find_osmesa_library,
+}
+
+
+def find_ffmpeg() -> str | None:
+    """Path of an ffmpeg program: imageio-ffmpeg's bundled binary, else one on PATH."""
+    try:
+        import imageio_ffmpeg
+
+        path = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        path = None
+    if path and os.access(path, os.X_OK):
+        return path
+    return shutil.which("ffmpeg")
+
+
+def check_ffmpeg() -> str:
+    """Point mediapy at an ffmpeg program and return its path, or raise ``UserError``."""
+    path = find_ffmpeg()
+    if path is None:
+        raise UserError(
+            "no ffmpeg program was found, and videos need one; "
+            "run pip install imageio-ffmpeg==0.8.1 (it ships ffmpeg)"
+        )
+    import mediapy
+
+    mediapy.set_ffmpeg(path)
+    return path
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+@functools.cache
+def check_gl() -> str:
+    """Render one tiny frame with the chosen backend; raise ``UserError`` saying what to install.
+
+    Builds the OpenGL context exactly as gymnasium's renderer does (the
+    ``mujoco.<backend>.GLContext`` named by ``MUJOCO_GL``) and a MuJoCo
+    render context on a one-sphere model. Cached: the answer cannot change
+    within a process, since the backend is fixed at import.
+    Returns the backend name.
+    """
+    backend = os.environ.get("MUJOCO_GL", gl_backend.chosen_backend()).strip().lower()
+    if backend not in _BACKEND_ADVICE:
+        raise UserError(
+            f"MUJOCO_GL={backend!r} is not a backend the course supports; "
+            "set MUJOCO_GL to egl, osmesa or glfw"
+        )
+    platform = os.environ.get("PYOPENGL_PLATFORM", "")
+    expected = _PYOPENGL_PLATFORM_FOR.get(backend)
+    if expected and platform and platform.lower() != expected:
+        raise UserError(
+            f"PYOPENGL_PLATFORM={platform} does not match MUJOCO_GL={backend}; "
+            f"unset PYOPENGL_PLATFORM or set it to {expected}"
+        )
+    find_library = _LIBRARY_FINDERS.get(backend)
+    if find_library is not None and find_library() is None:
+        # Checked with ctypes before mujoco is imported: with the library
+        # missing, importing mujoco's backend fails half-way with an
+        # AttributeError that says nothing useful.
+        raise UserError(
+            f"the {backend} OpenGL library cannot be loaded (MUJOCO_GL={backend}); "
+            f"{_BACKEND_ADVICE[backend]}"
+        )
+    try:
+        import mujoco
+
+        context_class = importlib.import_module(f"mujoco.{backend}").GLContext
+        context = context_class(8, 8)
+        context.make_current()
+        try:
+            model = mujoco.MjModel.from_xml_string(
+                "<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>"
+            )
+            render_context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            render_context.free()
+        finally:
+            context.free()
+    except Exception as error:  # any failure here means the same fix
+        raise UserError(
+            f"MuJoCo cannot render with MUJOCO_GL={backend} ({_first_line(error)}); "
+            f"{_BACKEND_ADVICE[backend]}"
+        ) from error
+    return backend
+
+
+def check_rendering() -> None:
+    """Check both halves of making a video, OpenGL and ffmpeg; raise ``UserError`` if one fails."""
+    check_gl()
+    check_ffmpeg()
+
+
+def render_frame(env: "gymnasium.Env") -> np.ndarray:
+    """The env's current camera image, shape ``(height, width, 3)``, dtype uint8.
+
+    The env must have been made with ``render_mode="rgb_array"`` (see
+    ``dh2_lite.envs.make_env``); its ``width``/``height`` set the size.
+    """
+    if env.render_mode != "rgb_array":
+        raise UserError(
+            f"this env renders in mode {env.render_mode!r}; "
+            "make it with make_env(env_id, render_mode='rgb_array')"
+        )
+    check_gl()
+    frame = env.render()
+    # Copy: MuJoCo's renderer may reuse its buffer for the next frame.
+    return np.array(frame, dtype=np.uint8, copy=True)
+
+
+def render_episode(
+    env: "gymnasium.Env",
+    policy: Policy | None = None,
+    seed: int | None = None,
+    max_steps: int | None = None,
+) -> list[np.ndarray]:
+    """Run one episode and return its frames: the reset state, then one per step.
+
+    ``policy=None`` takes uniformly random actions (seeded by ``seed`` too,
+    so a seeded random episode is the same each time). The episode ends when
+    the env terminates or hits its time limit, or after ``max_steps`` steps,
+    so it has at most ``max_steps + 1`` frames.
+    """
+    observation, _ = env.reset(seed=seed)
+    if policy is None:
+        env.action_space.seed(seed)
+    frames = [render_frame(env)]
+    steps = 0
+    while max_steps is None or steps < max_steps:
+        action = env.action_space.sample() if policy is None else policy(observation)
+        observation, _, terminated, truncated, _ = env.step(action)
+        frames.append(render_frame(env))
+        steps += 1
+        if terminated or truncated:
+            break
+    return frames
+
+
+def save_video(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: int = 25) -> Path:
+    """Write ``frames`` (each ``(H, W, 3)`` uint8, H and W even) to an mp4 at ``path``.
+
+    Writes to a temporary file beside ``path`` and renames it, so an
+    interrupted run never leaves a half-written video under the real name.
+    """
+    if len(frames) == 0:
+        raise UserError("no frames to save; render an episode first")
+    check_ffmpeg()
+    import mediapy
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix or '.mp4'}")
+    try:
+        mediapy.write_video(partial, frames, fps=fps)
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+    return path
+
+
+def read_video(path: str | os.PathLike) -> np.ndarray:
+    """Decode a video into an array of shape ``(frames, H, W, 3)``, uint8.
+
+    Uses imageio-ffmpeg's reader, not ``mediapy.read_video``: mediapy 1.2.7
+    passes ``-vsync``, an option the ffmpeg 9 that imageio-ffmpeg 0.8.1 ships
+    no longer has, so its reader fails ("Unrecognized option 'vsync'").
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"no video at {path}")
+    check_ffmpeg()
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
+    metadata = next(reader)
+    width, height = metadata["size"]
+    frames = [np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 3) for raw in reader]
+    return np.stack(frames) if frames else np.zeros((0, height, width, 3), np.uint8)
+
+
+def show_video(frames_or_path: Sequence[np.ndarray] | str | os.PathLike, fps: int = 25) -> None:
+    """Show a video inline in a notebook, from frames or from a saved file."""
+    if isinstance(frames_or_path, (str, os.PathLike)):
+        frames = read_video(frames_or_path)
+    else:
+        check_ffmpeg()
+        frames = frames_or_path
+    import mediapy
+
+    mediapy.show_video(frames, fps=fps)
