@@ -17,6 +17,7 @@ import functools
 import importlib
 import os
 import shutil
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -110,26 +111,34 @@ def check_gl() -> str:
             f"the {backend} OpenGL library cannot be loaded (MUJOCO_GL={backend}); "
             f"{_BACKEND_ADVICE[backend]}"
         )
-    try:
-        import mujoco
-
-        context_class = importlib.import_module(f"mujoco.{backend}").GLContext
-        context = context_class(8, 8)
-        context.make_current()
+    # GLFW reports its failures (no DISPLAY) as warnings, then MuJoCo fails
+    # later with a vaguer FatalError: keep the first warning as the cause.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         try:
-            model = mujoco.MjModel.from_xml_string(
-                "<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>"
-            )
-            render_context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
-            render_context.free()
-        finally:
-            context.free()
-    except Exception as error:  # any failure here means the same fix
-        raise UserError(
-            f"MuJoCo cannot render with MUJOCO_GL={backend} ({_first_line(error)}); "
-            f"{_BACKEND_ADVICE[backend]}"
-        ) from error
+            _render_tiny_model(backend)
+        except Exception as error:  # any failure here means the same fix
+            cause = str(caught[0].message) if caught else _first_line(error)
+            raise UserError(
+                f"MuJoCo cannot render with MUJOCO_GL={backend}; "
+                f"{_BACKEND_ADVICE[backend]} (cause: {cause[:160]})"
+            ) from error
     return backend
+
+
+def _render_tiny_model(backend: str) -> None:
+    """Make an OpenGL context as gymnasium does and a MuJoCo render context in it."""
+    import mujoco
+
+    context = importlib.import_module(f"mujoco.{backend}").GLContext(8, 8)
+    context.make_current()
+    try:
+        model = mujoco.MjModel.from_xml_string(
+            "<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>"
+        )
+        mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100).free()
+    finally:
+        context.free()
 
 
 def check_rendering() -> None:
