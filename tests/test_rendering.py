@@ -1,0 +1,122 @@
+"""Rendering with real MuJoCo: each backend in its own process, videos that decode back.
+
+The OpenGL backend is fixed when mujoco is imported, so a test that wants a
+particular backend runs in a fresh Python with ``MUJOCO_GL`` set.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dh2_lite import gl_backend
+from dh2_lite.envs import make_env
+from dh2_lite.errors import UserError
+from dh2_lite.rendering import read_video, render_episode, render_frame, save_video
+
+# Not square, so a swapped width and height would show.
+WIDTH, HEIGHT = 80, 64
+
+RENDER_TWO_STATES = f"""
+import json
+import numpy as np
+from dh2_lite import gl_backend
+from dh2_lite.envs import make_env
+from dh2_lite.rendering import render_frame
+env = make_env("FetchPush-v4", render_mode="rgb_array", width={WIDTH}, height={HEIGHT})
+env.reset(seed=0)
+first = render_frame(env)
+for _ in range(10):  # move the gripper far up and sideways: another state
+    env.step(np.array([1.0, 1.0, 1.0, 0.0], dtype=np.float32))
+second = render_frame(env)
+env.close()
+print(json.dumps({{
+    "backend": gl_backend.chosen_backend(),
+    "shape": list(first.shape),
+    "dtype": str(first.dtype),
+    "std": float(first.std()),
+    "difference": float(np.abs(first.astype(int) - second.astype(int)).mean()),
+}}))
+"""
+
+LIBRARY_FINDERS = {"egl": gl_backend.find_egl_library, "osmesa": gl_backend.find_osmesa_library}
+
+
+def environment_with_backend(backend: str) -> dict[str, str]:
+    """This process's environment with ``MUJOCO_GL=backend`` and no PyOpenGL platform."""
+    environ = dict(os.environ, MUJOCO_GL=backend)
+    environ.pop("PYOPENGL_PLATFORM", None)
+    return environ
+
+
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_each_backend_renders_frames_of_the_requested_size_that_show_the_state(backend):
+    if LIBRARY_FINDERS[backend]() is None and not os.environ.get("DH2_CI"):
+        # .ci/run installs both and sets DH2_CI, so there this is a failure.
+        pytest.skip(f"the {backend} library is not installed here (see README)")
+    result = subprocess.run(
+        [sys.executable, "-c", RENDER_TWO_STATES],
+        env=environment_with_backend(backend),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["backend"] == backend
+    assert report["shape"] == [HEIGHT, WIDTH, 3]
+    assert report["dtype"] == "uint8"
+    assert report["std"] > 10, "the frame is (nearly) blank"
+    assert report["difference"] > 1.0, "two different states rendered the same"
+
+
+@pytest.fixture
+def reach_env():
+    env = make_env("FetchReach-v4", render_mode="rgb_array", width=WIDTH, height=HEIGHT)
+    yield env
+    env.close()
+
+
+def test_a_saved_mp4_decodes_to_the_same_frames(reach_env, tmp_path: Path):
+    frames = render_episode(reach_env, policy=None, seed=0, max_steps=7)
+    assert len(frames) == 8  # the reset state and one per step
+    path = save_video(frames, tmp_path / "videos" / "reach.mp4", fps=25)
+    assert path == tmp_path / "videos" / "reach.mp4"
+    assert [p.name for p in path.parent.iterdir()] == ["reach.mp4"], "a partial file was left"
+    decoded = read_video(path)
+    assert decoded.shape == (8, HEIGHT, WIDTH, 3)
+    error = np.abs(decoded.astype(int) - np.stack(frames).astype(int)).mean()
+    assert error < 10, "the video is not the frames we wrote"
+
+
+def test_render_episode_follows_the_policy(reach_env):
+    seen = []
+
+    def policy(observation: dict) -> np.ndarray:
+        seen.append(observation["desired_goal"].copy())
+        return np.zeros(4, dtype=np.float32)
+
+    frames = render_episode(reach_env, policy=policy, seed=3, max_steps=None)
+    assert len(frames) == 51  # FetchReach's 50-step time limit
+    assert len(seen) == 50
+
+
+def test_same_seed_same_random_episode(reach_env):
+    first = render_episode(reach_env, seed=5, max_steps=3)
+    second = render_episode(reach_env, seed=5, max_steps=3)
+    assert all(np.array_equal(a, b) for a, b in zip(first, second))
+
+
+def test_render_frame_asks_for_rgb_array_mode():
+    env = make_env("FetchReach-v4")
+    try:
+        env.reset(seed=0)
+        with pytest.raises(UserError, match="render_mode='rgb_array'"):
+            render_frame(env)
+    finally:
+        env.close()
