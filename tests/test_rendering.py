@@ -17,7 +17,7 @@ import pytest
 from dh2_lite import gl_backend
 from dh2_lite.envs import make_env
 from dh2_lite.errors import UserError
-from dh2_lite.rendering import read_video, render_episode, render_frame, save_video
+from dh2_lite.rendering import read_video, render_episode, render_frame, save_video, show_video
 
 # Not square, so a swapped width and height would show.
 WIDTH, HEIGHT = 80, 64
@@ -120,3 +120,60 @@ def test_render_frame_asks_for_rgb_array_mode():
             render_frame(env)
     finally:
         env.close()
+
+
+CHOICE_AND_FRAME = """
+from dh2_lite import gl_backend
+from dh2_lite.envs import make_env
+from dh2_lite.rendering import render_frame
+import os
+env = make_env("FetchReach-v4", render_mode="rgb_array", width=32, height=32)
+env.reset(seed=0)
+std = render_frame(env).std()
+env.close()
+print(gl_backend.chosen_backend(), os.environ["PYOPENGL_PLATFORM"], std)
+"""
+
+
+def choose_in_fresh_process(**environment: str) -> tuple[str, str, float]:
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    environ.update(environment)
+    result = subprocess.run(
+        [sys.executable, "-c", CHOICE_AND_FRAME],
+        env=environ, capture_output=True, text=True, timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    backend, platform, std = result.stdout.split()
+    return backend, platform, float(std)
+
+
+def test_without_mujoco_gl_the_library_picks_egl_when_it_loads():
+    if gl_backend.find_egl_library() is None:
+        pytest.skip("libEGL is not installed here")
+    backend, platform, std = choose_in_fresh_process()
+    assert (backend, platform) == ("egl", "egl")
+    assert std > 10
+
+
+def test_when_libegl_cannot_load_the_library_falls_back_to_osmesa(tmp_path: Path):
+    """A real failed load: files named like libEGL that are not libraries, found first."""
+    if gl_backend.find_osmesa_library() is None and not os.environ.get("DH2_CI"):
+        pytest.skip("libOSMesa is not installed here (see README)")
+    for name in ("libEGL.so.1", "libEGL.so"):
+        (tmp_path / name).write_text("not a shared library\n")
+    backend, platform, std = choose_in_fresh_process(LD_LIBRARY_PATH=str(tmp_path))
+    assert (backend, platform) == ("osmesa", "osmesa")
+    assert std > 10
+
+
+def test_choose_backend_keeps_the_users_choice():
+    environ = {"MUJOCO_GL": "OSMesa"}
+    backend, reason = gl_backend.choose_backend(environ)
+    assert backend == "osmesa" and "set before" in reason
+    assert environ == {"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+
+
+def test_show_video_accepts_frames_and_a_saved_file(reach_env, tmp_path: Path):
+    frames = render_episode(reach_env, seed=0, max_steps=2)
+    show_video(frames, fps=5)
+    show_video(save_video(frames, tmp_path / "clip.mp4"), fps=5)
