@@ -193,7 +193,10 @@ def render_episode(
 
 
 def save_video(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: int = 25) -> Path:
-    """Write ``frames`` (each ``(H, W, 3)`` uint8, H and W even) to an mp4 at ``path``.
+    """Write ``frames`` (each ``(H, W, 3)`` uint8) to an mp4 at ``path``; return ``path``.
+
+    Even ``H`` and ``W`` give the most widely playable mp4 (yuv420p); mediapy
+    falls back to yuv444p for odd sizes, which some browsers will not play.
 
     Writes to a temporary file beside ``path`` and renames it, so an
     interrupted run never leaves a half-written video under the real name.
