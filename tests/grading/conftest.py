@@ -17,7 +17,7 @@ import pytest
 from dh2_lite.course import EXERCISE_MODULES, load_module
 
 GRADING_TIMEOUT_S = 60
-"""Per-test limit in seconds; ``python -m dh2_lite grade --timeout`` can lower it."""
+"""Per-test limit in seconds unless ``--timeout`` is given (``grade`` passes its own)."""
 
 EXERCISE_TITLES = {
     "ex01": "Bellman backup, value iteration, Q-learning",
@@ -34,6 +34,8 @@ def pytest_configure(config) -> None:
 
 
 def pytest_collection_modifyitems(config, items) -> None:
+    if config.getoption("timeout", None) is not None:
+        return  # a --timeout on the command line (as `grade` passes) wins
     here = Path(__file__).parent
     for item in items:
         if here in Path(item.fspath).parents and item.get_closest_marker("timeout") is None:

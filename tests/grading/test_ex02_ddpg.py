@@ -1,0 +1,117 @@
+"""Exercise 2: TD target, critic loss, actor loss, soft update."""
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+from torch import nn
+
+pytestmark = pytest.mark.ex02
+
+
+def test_td_target_hand_computed(ex02):
+    reward = torch.tensor([-1.0, 0.0, 2.0])
+    next_q = torch.tensor([10.0, -5.0, 1.0])
+    y = ex02.td_target(reward, next_q, 0.9)
+    assert tuple(y.shape) == (3,), f"td_target must return shape (B,) = (3,), got {tuple(y.shape)}"
+    assert torch.allclose(y, torch.tensor([8.0, -4.5, 2.9])), f"got {y.tolist()}: y = r + γ Q'(s', μ'(s'))"
+
+
+def test_td_target_done_stops_bootstrap(ex02):
+    reward = torch.tensor([1.0, 1.0])
+    next_q = torch.tensor([50.0, 50.0])
+    y = ex02.td_target(reward, next_q, 0.5, done=torch.tensor([0.0, 1.0]))
+    assert torch.allclose(y, torch.tensor([26.0, 1.0])), f"got {y.tolist()}: where done = 1 the target is only r"
+
+
+def test_td_target_is_detached(ex02):
+    next_q = torch.tensor([1.0, 2.0], requires_grad=True)
+    y = ex02.td_target(torch.zeros(2), next_q, 0.99)
+    assert not y.requires_grad, (
+        "the TD target is a label: detach it (or compute it under torch.no_grad()) "
+        "so no gradient flows into the target networks"
+    )
+
+
+def test_td_target_refuses_broadcasting_shapes(ex02):
+    with pytest.raises(ValueError):
+        ex02.td_target(torch.zeros(4), torch.zeros(4, 1), 0.99)
+    # The silent alternative: (4,) + (4, 1) broadcasts to (4, 4). Raise instead.
+
+
+def test_critic_loss_value_and_gradient(ex02):
+    q = torch.tensor([1.0, 2.0, 3.0, 4.0], requires_grad=True)
+    target = torch.tensor([0.0, 2.0, 5.0, 4.0])
+    loss = ex02.critic_loss(q, target)
+    assert loss.dim() == 0, "critic_loss must return a scalar (mean over the batch)"
+    assert torch.isclose(loss, torch.tensor(1.25)), f"got {loss.item()}: L = mean((y − Q)²) = (1 + 0 + 4 + 0) / 4"
+    loss.backward()
+    assert torch.allclose(q.grad, torch.tensor([0.5, 0.0, -1.0, 0.0])), "dL/dQ_i must be 2 (Q_i − y_i) / B"
+
+
+def test_actor_loss_sign(ex02):
+    q_of_policy = torch.tensor([1.0, 3.0], requires_grad=True)
+    loss = ex02.actor_loss(q_of_policy)
+    assert torch.isclose(loss, torch.tensor(-2.0)), f"got {loss.item()}: the actor loss is −mean Q(s, μ(s))"
+    loss.backward()
+    assert torch.all(q_of_policy.grad < 0), (
+        "minimising the actor loss must increase Q: its gradient with respect to Q must be negative"
+    )
+
+
+def test_actor_loss_gradient_moves_action_uphill(ex02):
+    # Q(a) = −(a − 0.5)², maximised at a = 0.5; gradient descent on the actor loss must head there.
+    action = torch.zeros(8, 1, requires_grad=True)
+    optimizer = torch.optim.SGD([action], lr=0.5)
+    for _ in range(50):
+        loss = ex02.actor_loss(-((action - 0.5) ** 2).squeeze(-1))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert torch.allclose(action, torch.full_like(action, 0.5), atol=1e-3), (
+        f"descending the actor loss should move actions to the critic's maximum 0.5; got {action[0].item():.3f}"
+    )
+
+
+def linear(weight: float, bias: float) -> nn.Linear:
+    layer = nn.Linear(1, 1)
+    with torch.no_grad():
+        layer.weight.fill_(weight)
+        layer.bias.fill_(bias)
+    return layer
+
+
+def test_soft_update_hand_computed(ex02):
+    target, source = linear(0.0, 10.0), linear(1.0, 20.0)
+    ex02.soft_update_(target, source, 0.25)
+    assert torch.isclose(target.weight, torch.tensor(0.25)).all() and torch.isclose(target.bias, torch.tensor(12.5)).all(), (
+        f"got weight {target.weight.item()}, bias {target.bias.item()}: θ' ← τ θ + (1 − τ) θ' with τ = 0.25 "
+        "gives weight 0.25 and bias 12.5"
+    )
+    assert source.weight.item() == 1.0 and source.bias.item() == 20.0, "soft_update_ must not change the source network"
+
+
+def test_soft_update_extremes(ex02):
+    target, source = linear(3.0, 4.0), linear(-1.0, 2.0)
+    ex02.soft_update_(target, source, 0.0)
+    assert target.weight.item() == 3.0 and target.bias.item() == 4.0, "τ = 0 must leave the target unchanged"
+    ex02.soft_update_(target, source, 1.0)
+    assert target.weight.item() == -1.0 and target.bias.item() == 2.0, "τ = 1 must copy the source exactly"
+
+
+def test_soft_update_converges_geometrically_without_grad(ex02):
+    torch.manual_seed(0)
+    source = nn.Sequential(nn.Linear(3, 4), nn.ReLU(), nn.Linear(4, 2))
+    target = copy.deepcopy(source)
+    for parameter in target.parameters():
+        parameter.data.add_(1.0)  # start every parameter exactly 1 away from the source
+    for _ in range(10):
+        ex02.soft_update_(target, source, 0.1)
+    for t_param, s_param in zip(target.parameters(), source.parameters()):
+        assert torch.allclose(t_param - s_param, torch.full_like(t_param, 0.9**10), atol=1e-5), (
+            "after n updates with a fixed source, θ' − θ must be (1 − τ)^n times the initial gap"
+        )
+        assert t_param.grad is None and t_param.requires_grad, (
+            "update parameters in place under torch.no_grad() (e.g. .mul_().add_()); don't replace them"
+        )

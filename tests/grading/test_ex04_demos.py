@@ -1,0 +1,96 @@
+"""Exercise 4: mixing demonstrations into a batch, behaviour cloning with the Q-filter."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+pytestmark = pytest.mark.ex04
+
+
+def batch(rows: int, start: float) -> dict[str, np.ndarray]:
+    values = start + np.arange(rows, dtype=np.float32)
+    return {"observation": np.stack([values, values], axis=1), "action": values[:, None], "reward": -np.ones(rows, dtype=np.float32)}
+
+
+def test_mix_batches_layout_and_share(ex04):
+    agent, demo = batch(6, 0.0), batch(2, 100.0)
+    mixed = ex04.mix_batches(agent, demo)
+    assert set(mixed) == {"observation", "action", "reward", "is_demo"}, f"expected the batch's keys plus is_demo, got {sorted(mixed)}"
+    assert mixed["observation"].shape == (8, 2) and mixed["action"].shape == (8, 1), "rows concatenate along axis 0: (B + N, ...)"
+    assert np.array_equal(mixed["action"][:, 0], [0, 1, 2, 3, 4, 5, 100, 101]), "agent rows first, then demonstration rows, order kept"
+    is_demo = np.asarray(mixed["is_demo"])
+    assert is_demo.dtype == bool and is_demo.shape == (8,), "is_demo must be a (B + N,) bool array"
+    assert np.array_equal(is_demo, [False] * 6 + [True] * 2), "is_demo is True exactly on the N demonstration rows"
+    assert is_demo.mean() == pytest.approx(2 / 8), "the demo share of the batch must be N / (B + N)"
+
+
+def test_mix_batches_refuses_mismatched_keys(ex04):
+    demo = batch(2, 0.0)
+    del demo["reward"]
+    with pytest.raises(ValueError):
+        ex04.mix_batches(batch(3, 0.0), demo)
+
+
+def test_q_filter(ex04):
+    q_demo = torch.tensor([1.0, 0.0, -2.0, 5.0], requires_grad=True)
+    q_policy = torch.tensor([0.5, 0.0, -1.0, 4.0], requires_grad=True)
+    mask = ex04.q_filter(q_demo, q_policy)
+    assert mask.dtype == torch.bool, f"the Q-filter mask is boolean, got {mask.dtype}"
+    assert mask.tolist() == [True, False, False, True], (
+        f"got {mask.tolist()}: keep a demo row only where Q(s, a_demo) > Q(s, μ(s)) (strictly)"
+    )
+    assert not mask.requires_grad
+
+
+def test_bc_loss_hand_computed(ex04):
+    policy = torch.tensor([[0.0, 0.0], [1.0, 1.0], [0.5, -0.5]], requires_grad=True)
+    demo = torch.tensor([[1.0, 0.0], [1.0, -1.0], [0.5, 0.5]])
+    full = ex04.bc_loss(policy, demo)
+    assert torch.isclose(full, torch.tensor(2.0)), f"got {full.item()}: squared error summed over actions (1, 4, 1), averaged over N = 3 rows"
+    masked = ex04.bc_loss(policy, demo, torch.tensor([True, False, True]))
+    assert torch.isclose(masked, torch.tensor(2.0 / 3.0)), (
+        f"got {masked.item()}: masked rows count as 0 but still count in N: (1 + 0 + 1) / 3"
+    )
+    masked.backward()
+    assert torch.allclose(policy.grad[1], torch.zeros(2)), "a row the Q-filter rejects must get no gradient"
+
+
+def test_dh2_actor_loss_hand_computed(ex04):
+    q_of_policy = torch.tensor([1.0, 2.0, 0.0, 3.0])
+    policy_action = torch.tensor([[0.0], [0.0], [0.0], [1.0]])
+    action = torch.tensor([[9.0], [9.0], [2.0], [0.0]])  # agent rows' actions must never be cloned
+    q_of_action = torch.tensor([0.0, 0.0, 1.0, 2.0])  # demo row 2 beats the policy, demo row 3 does not
+    is_demo = torch.tensor([False, False, True, True])
+    loss = ex04.dh2_actor_loss(q_of_policy, policy_action, action, q_of_action, is_demo, bc_weight=0.5)
+    # −mean Q = −1.5; BC on demo rows with the mask [True, False]: (4 + 0) / 2 = 2; total −1.5 + 0.5 · 2 = −0.5
+    assert torch.isclose(loss, torch.tensor(-0.5)), (
+        f"got {loss.item()}, expected −0.5 = −mean Q(s, μ(s)) over all 4 rows + λ · BC over the 2 demo rows, "
+        "Q-filtered (only the first demo row beats the policy)"
+    )
+    unfiltered = ex04.dh2_actor_loss(q_of_policy, policy_action, action, q_of_action, is_demo, bc_weight=0.5, use_q_filter=False)
+    assert torch.isclose(unfiltered, torch.tensor(-0.25)), f"got {unfiltered.item()}: without the Q-filter BC is (4 + 1) / 2 = 2.5, total −0.25"
+
+
+def test_dh2_actor_loss_without_demos_is_ddpg(ex04):
+    q_of_policy = torch.tensor([1.0, 3.0])
+    is_demo = torch.tensor([False, False])
+    loss = ex04.dh2_actor_loss(q_of_policy, torch.zeros(2, 1), torch.ones(2, 1), torch.full((2,), 10.0), is_demo, bc_weight=1.0)
+    assert torch.isclose(loss, torch.tensor(-2.0)), "with no demonstration rows the loss is plain −mean Q(s, μ(s))"
+
+
+def test_dh2_actor_loss_pulls_actor_towards_better_demos(ex04):
+    # A linear actor on one state; the demo action 0.8 is better than what the actor does (Q-filter keeps it).
+    torch.manual_seed(0)
+    actor = torch.nn.Linear(1, 1)
+    optimizer = torch.optim.SGD(actor.parameters(), lr=0.1)
+    state = torch.ones(1, 1)
+    for _ in range(200):
+        policy_action = actor(state)
+        loss = ex04.dh2_actor_loss(
+            torch.zeros(1), policy_action, torch.tensor([[0.8]]), torch.ones(1), torch.tensor([True]), bc_weight=1.0
+        )
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert abs(actor(state).item() - 0.8) < 1e-2, "the BC term must pull μ(s) to the demonstrated action where the demo is better"
