@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 
-def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Exercise 4.1: one minibatch of agent rows followed by demonstration rows.
 
     Args:
@@ -23,8 +23,9 @@ def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.nda
             arrays with the same keys.
 
     Returns:
-        Dict with every key concatenated along axis 0 (agent rows first), plus
-        ``is_demo``: (B + N,) bool, True on the N demonstration rows.
+        ``(mixed, is_demo)``: the dict with every key concatenated along axis 0
+        (agent rows first), and ``is_demo``, a (B + N,) bool array, True on the
+        N demonstration rows (the rows behaviour cloning looks at).
 
     Raises:
         ValueError: if the two batches do not have the same keys.

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 
-def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Exercise 4.1: one minibatch of agent rows followed by demonstration rows.
 
     Args:
@@ -23,8 +23,9 @@ def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.nda
             arrays with the same keys.
 
     Returns:
-        Dict with every key concatenated along axis 0 (agent rows first), plus
-        ``is_demo``: (B + N,) bool, True on the N demonstration rows.
+        ``(mixed, is_demo)``: the dict with every key concatenated along axis 0
+        (agent rows first), and ``is_demo``, a (B + N,) bool array, True on the
+        N demonstration rows (the rows behaviour cloning looks at).
 
     Raises:
         ValueError: if the two batches do not have the same keys.
@@ -34,8 +35,8 @@ def mix_batches(agent_batch: dict[str, np.ndarray], demo_batch: dict[str, np.nda
     mixed = {key: np.concatenate([agent_batch[key], demo_batch[key]], axis=0) for key in agent_batch}
     agent_rows = len(next(iter(agent_batch.values())))
     demo_rows = len(next(iter(demo_batch.values())))
-    mixed["is_demo"] = np.concatenate([np.zeros(agent_rows, dtype=bool), np.ones(demo_rows, dtype=bool)])
-    return mixed
+    is_demo = np.concatenate([np.zeros(agent_rows, dtype=bool), np.ones(demo_rows, dtype=bool)])
+    return mixed, is_demo
 
 
 def q_filter(q_demo_action: torch.Tensor, q_policy_action: torch.Tensor) -> torch.Tensor:

@@ -15,11 +15,11 @@ def batch(rows: int, start: float) -> dict[str, np.ndarray]:
 
 def test_mix_batches_layout_and_share(ex04):
     agent, demo = batch(6, 0.0), batch(2, 100.0)
-    mixed = ex04.mix_batches(agent, demo)
-    assert set(mixed) == {"observation", "action", "reward", "is_demo"}, f"expected the batch's keys plus is_demo, got {sorted(mixed)}"
+    mixed, is_demo = ex04.mix_batches(agent, demo)
+    assert set(mixed) == {"observation", "action", "reward"}, f"expected the batch's own keys, got {sorted(mixed)}"
     assert mixed["observation"].shape == (8, 2) and mixed["action"].shape == (8, 1), "rows concatenate along axis 0: (B + N, ...)"
     assert np.array_equal(mixed["action"][:, 0], [0, 1, 2, 3, 4, 5, 100, 101]), "agent rows first, then demonstration rows, order kept"
-    is_demo = np.asarray(mixed["is_demo"])
+    is_demo = np.asarray(is_demo)
     assert is_demo.dtype == bool and is_demo.shape == (8,), "is_demo must be a (B + N,) bool array"
     assert np.array_equal(is_demo, [False] * 6 + [True] * 2), "is_demo is True exactly on the N demonstration rows"
     assert is_demo.mean() == pytest.approx(2 / 8), "the demo share of the batch must be N / (B + N)"
