@@ -287,6 +287,10 @@ class SlideExpert(ScriptedExpert):
     goal it stops the gripper and lifts it out of the way. ``deceleration``
     was measured (``bench/bench_scripted_experts.py --calibrate-slide``).
 
+    What limits it: the mocap-driven arm moves at most about 0.034 m/step
+    (0.85 m/s) and slows as it stretches, so goals far beyond x = 1.45 m need
+    a launch speed the arm cannot give; those episodes fail.
+
     Aiming: a puck leaves along the *contact normal*. The closed fingers are
     a box in the xy-plane, and a flat face only ever pushes along ±x or ±y,
     so the expert touches the puck with the box *corner* that faces the push
@@ -301,13 +305,16 @@ class SlideExpert(ScriptedExpert):
     puck_radius = 0.025
     finger_box = ((-0.0145, 0.0125), (-0.0164, 0.015))
     """xy extent of the closed fingers around the grip site: ((x_min, x_max), (y_min, y_max))."""
-    run_up = 0.03
-    """Gap between the fingers and the puck before the push starts."""
+    run_up = 0.08
+    """Gap between the fingers and the puck before the push starts. The arm
+    tops out near 0.034 m/step, and a longer run-up gets it closer to that
+    before contact (measured over 100 seeds: 0.03 m -> 45 % success, 0.08 m ->
+    75 %, 0.12 m -> 72 %, 0.16 m -> 63 %)."""
     safe_height = 0.07
     deceleration = 0.0016
     """Measured braking of the puck's larger velocity component, in m/step per step."""
-    acceleration = 0.15
-    """How much the push speed (action units) grows per step."""
+    acceleration = 1.0
+    """How much the push speed (action units) grows per step (1: full speed at once)."""
     overspeed = 1.15
     """The gripper moves at most this times the launch speed, so the puck is never hit hard."""
 

@@ -35,7 +35,7 @@ EXPERT_BARS = {
     "FetchReach-v4": 0.9,
     "FetchPush-v4": 0.9,
     "FetchPickAndPlace-v4": 0.9,
-    "FetchSlide-v4": 0.3,
+    "FetchSlide-v4": 0.5,
 }
 
 
