@@ -210,8 +210,11 @@ fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3))
 ax1.plot(returns); ax1.axhline(-15, ls="--", c="gray", label="optimal: −15")
 ax1.set_xlabel("episode"); ax1.set_ylabel("return (ε-greedy)"); ax1.legend()
 show_values(Q.max(axis=1), ax2, "max_a Q after Q-learning", greedy_policy(Q))
-print("greedy policy agrees with value iteration on",
-      f"{np.mean(greedy_policy(Q) == greedy_policy(Q_star)):.0%} of states (ties may differ)")
+state, steps = env.reset(), 0
+while state != env.goal and steps < 100:
+    state, _, _ = env.step(int(greedy_policy(Q)[state]))
+    steps += 1
+print(f"the greedy policy of the learned Q goes from S to G in {steps} steps (optimal: 15; 100 means it never arrives)")
 '''),
     md(r"""
 ## Why we cannot stop here
@@ -252,7 +255,7 @@ from dh2_lite.classic_ddpg import ClassicDDPGConfig, train_classic_ddpg
 
 ex02 = load_impl("ex02_ddpg")
 reward, next_q = torch.tensor([-1.0, 0.0]), torch.tensor([-10.0, -2.0])
-print("td_target:", ex02.td_target(reward, next_q, 0.9).tolist(), " (by hand: [-10.0, -1.8])")
+print("td_target:", [round(v, 4) for v in ex02.td_target(reward, next_q, 0.9).tolist()], " (by hand: [-10.0, -1.8])")
 print("critic_loss:", float(ex02.critic_loss(torch.tensor([0.0, 0.0]), torch.tensor([1.0, 3.0]))), " (by hand: 5.0)")
 print("actor_loss:", float(ex02.actor_loss(torch.tensor([2.0, 4.0]))), " (by hand: -3.0)")
 '''),
