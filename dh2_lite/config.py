@@ -89,8 +89,10 @@ class TrainConfig:
     """Cycles between evaluations (and checkpoints)."""
     eval_episodes: int = 10
     """Deterministic test episodes per evaluation."""
-    torch_threads: int = 2
-    """Threads torch may use on the CPU."""
+    torch_threads: int = 1
+    """Threads torch may use on the CPU. One is the robust choice on a 2-core laptop:
+    measured here (bench/bench_updates.py), 2 threads fell from ~160 to ~1 update/s
+    as soon as anything else wanted the second core, while 1 thread kept ~90."""
 
     def validate(self) -> None:
         """Raise UserError on settings that cannot work."""

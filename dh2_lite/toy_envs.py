@@ -85,21 +85,26 @@ class BitFlippingEnv(gym.Env):
 
     Observation: a dict with ``observation`` (n,), ``achieved_goal`` (n,)
     (the same bits: reaching the goal means matching it) and ``desired_goal``
-    (n,), all float32 in {0, 1}. Action: (n,) in [-1, 1]; every bit whose
-    action is positive flips (a continuous version of the paper's toy, so the
-    same DDPG that drives Fetch can play it). Reward: 0 when all bits match,
-    −1 otherwise. Episodes last n steps (only a time limit, never terminated).
+    (n,), all float32 in {0, 1}. Reward: 0 when all bits match, −1 otherwise.
+    Episodes last n steps (only a time limit, never terminated).
+
+    Actions, two versions:
+
+    * ``continuous=False`` (the paper's toy, for DQN): an integer i in
+      ``0..n-1`` flips bit i.
+    * ``continuous=True`` (so the DDPG that drives Fetch can play it): an
+      (n,) vector in [-1, 1]; every bit whose action is positive flips.
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self, n_bits: int = 10):
+    def __init__(self, n_bits: int = 10, continuous: bool = True):
         if n_bits < 1:
             raise ValueError("n_bits must be at least 1")
-        self.n_bits = n_bits
+        self.n_bits, self.continuous = n_bits, continuous
         bits = spaces.Box(0.0, 1.0, shape=(n_bits,), dtype=np.float32)
         self.observation_space = spaces.Dict({"observation": bits, "achieved_goal": bits, "desired_goal": bits})
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_bits,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_bits,), dtype=np.float32) if continuous else spaces.Discrete(n_bits)
         self.max_episode_steps = n_bits
         # A spec like gymnasium.make's, so env_dimensions() reads the horizon as for Fetch.
         self.spec = EnvSpec(id=f"BitFlipping-{n_bits}", entry_point=None, max_episode_steps=n_bits)
@@ -123,8 +128,11 @@ class BitFlippingEnv(gym.Env):
         self.steps = 0
         return self._observation(), {}
 
-    def step(self, action: np.ndarray):
-        flip = np.asarray(action).reshape(self.n_bits) > 0
+    def step(self, action):
+        if self.continuous:
+            flip = np.asarray(action).reshape(self.n_bits) > 0
+        else:
+            flip = np.arange(self.n_bits) == int(action)
         self.state = np.where(flip, 1.0 - self.state, self.state).astype(np.float32)
         self.steps += 1
         reward = float(self.compute_reward(self.state, self.goal))

@@ -283,8 +283,3 @@ def test_python_dash_m_demos_prints_the_success_rate(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2 and bad.stderr.startswith("error: demonstration file")
     assert len(bad.stderr.strip().splitlines()) == 1
-
-
-@pytest.mark.skip(reason="needs dh2_lite.demo_buffer.DemoBuffer.from_demonstrations (engine engineer)")
-def test_recorded_file_plugs_into_the_demo_buffer() -> None:
-    ...

@@ -1,0 +1,68 @@
+"""Wall-clock time to a target success rate, on this machine.
+
+Trains one run (resumable: the run directory keeps its checkpoint) and prints
+when the test success first reached the target. Examples (the issue's bars):
+
+    python bench/bench_time_to_success.py --env FetchReach-v4 --algo ddpg_her --seconds 120 --target 0.95
+    python bench/bench_time_to_success.py --env FetchPush-v4 --algo ddpg_her --seconds 1200 --target 0.9
+    python bench/bench_time_to_success.py --env FetchPickAndPlace-v4 --algo dh2 --demos 100 --seconds 1800 --target 0.9
+
+``--set field=value`` overrides a field of the preset (e.g. ``--set updates_per_cycle=20``).
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import json
+from pathlib import Path
+
+from dh2_lite.config import preset
+from dh2_lite.training import train
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    name, _, value = text.partition("=")
+    try:
+        return name, ast.literal_eval(value)
+    except (ValueError, SyntaxError):
+        return name, value
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", required=True)
+    parser.add_argument("--algo", default="ddpg_her")
+    parser.add_argument("--preset", default="fast")
+    parser.add_argument("--seconds", type=float, required=True)
+    parser.add_argument("--target", type=float, default=0.9)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--demos", type=int, default=0, help="record this many scripted demonstrations (dh2)")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    parser.add_argument("--out", type=Path, help="run directory (default runs/bench/ENV-ALGO-seedK)")
+    parser.add_argument("--resume", action="store_true")
+    args = parser.parse_args()
+
+    config = dataclasses.replace(preset(args.preset), **dict(parse_override(item) for item in args.set))
+    out = args.out or Path("runs/bench") / f"{args.env}-{args.algo}-seed{args.seed}"
+    demos = None
+    if args.demos:
+        from dh2_lite.scripted_experts import record_episodes
+
+        demos = record_episodes(args.env, args.demos, seed=10_000 + args.seed, noise=0.0, only_successful=True, progress=False)
+    result = train(args.env, args.algo, config, out, seconds=args.seconds, target_success=args.target, seed=args.seed, demos=demos, resume=args.resume, progress=False)
+    reached = next((row for row in result.history if row["success_rate"] >= args.target), None)
+    summary = {
+        "env": args.env, "algo": args.algo, "preset": args.preset, "overrides": args.set, "seed": args.seed, "target": args.target,
+        "reached": reached is not None,
+        "seconds_to_target": reached["wall_seconds"] if reached else None,
+        "env_steps_to_target": reached["env_steps"] if reached else None,
+        "final_success": result.history[-1]["success_rate"] if result.history else None,
+        "best_success": max((row["success_rate"] for row in result.history), default=None),
+        "wall_seconds": result.history[-1]["wall_seconds"] if result.history else 0.0,
+    }
+    print(json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()

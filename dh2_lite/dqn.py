@@ -1,0 +1,130 @@
+"""DQN with HER on bit flipping: the HER paper's first experiment (§4.1), in seconds.
+
+With n bits and a reward only when *all* bits match the goal, a random
+agent's chance of ever seeing a reward is about 2^-n per step: beyond ~10
+bits DQN alone learns nothing. HER relabels each transition with goals the
+agent reached later in its episode, so every batch holds rewards, and DQN
+solves 15 bits or more. Discrete actions make DQN (not DDPG) the natural
+learner here; the replay buffer and the HER sampler are the same ones DDPG
+uses on Fetch.
+
+The network maps ``[observation, desired_goal]`` (B, 2n) to one Q-value per
+bit to flip (B, n). The TD target is ``y = r + γ max_a Q'(s', g, a)``.
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from dh2_lite import losses
+from dh2_lite.her import HerSampler
+from dh2_lite.networks import mlp
+from dh2_lite.replay_buffer import EpisodeReplayBuffer
+from dh2_lite.toy_envs import BitFlippingEnv
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Settings of DQN (+HER) on bit flipping."""
+
+    hidden_sizes: tuple[int, ...] = (256,)
+    """One hidden layer suffices (the HER paper uses 256 units)."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    gamma: float = 0.98
+    """Discount factor γ."""
+    tau: float = 0.05
+    """Soft target update rate, applied after each cycle's updates."""
+    batch_size: int = 128
+    """Transitions per minibatch."""
+    buffer_size: int = 1_000_000
+    """Replay capacity in transitions."""
+    her_k: float = 4.0
+    """Relabelled goals per real one (``use_her=False`` sets it to 0)."""
+    epsilon: float = 0.2
+    """Probability of a random bit flip while collecting."""
+    episodes_per_cycle: int = 16
+    """Episodes collected before each round of updates."""
+    updates_per_cycle: int = 40
+    """Gradient updates per cycle."""
+    eval_episodes: int = 20
+    """Greedy test episodes after each cycle."""
+
+
+def greedy_bits(q_network: torch.nn.Module, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """argmax_a Q(s, g, a): (B, n), (B, n) → (B,) indices of the bits to flip."""
+    with torch.no_grad():
+        x = torch.as_tensor(np.concatenate([observation, goal], axis=-1), dtype=torch.float32)
+        return q_network(x).argmax(dim=-1).numpy()
+
+
+def run_episodes(envs: list[BitFlippingEnv], q_network, epsilon: float, rng: np.random.Generator):
+    """One episode in each env, side by side (one network call per step for all of them).
+
+    Returns:
+        episodes: (N, n + 1, n) ``observation``/``achieved_goal``/``desired_goal``
+            and (N, n, 1) ``action`` (the flipped bit's index), the buffer's layout.
+        success: (N,) 1.0 where the last state matched the goal.
+    """
+    first = [env.reset(seed=int(rng.integers(2**31 - 1)))[0] for env in envs]
+    trace = {key: [np.stack([o[key] for o in first])] for key in ("observation", "achieved_goal", "desired_goal")}
+    actions, success = [], np.zeros(len(envs))
+    for _ in range(envs[0].n_bits):
+        action = greedy_bits(q_network, trace["observation"][-1], trace["desired_goal"][-1])
+        explore = rng.random(len(envs)) < epsilon
+        action[explore] = rng.integers(envs[0].n_bits, size=int(explore.sum()))
+        steps = [env.step(int(a)) for env, a in zip(envs, action)]
+        for key in trace:
+            trace[key].append(np.stack([step[0][key] for step in steps]))
+        actions.append(action)
+        success = np.array([step[4]["is_success"] for step in steps])
+    episodes = {key: np.stack(values, axis=1).astype(np.float32) for key, values in trace.items()}
+    episodes["action"] = np.stack(actions, axis=1)[..., None].astype(np.float32)
+    return episodes, success
+
+
+def train_bit_flipping(n_bits: int, use_her: bool = True, seconds: float = 30.0, target_success: float = 1.0, seed: int = 0, config: DQNConfig = DQNConfig()) -> list[dict]:
+    """Train DQN (with or without HER) until ``seconds`` pass or the greedy success reaches ``target_success``.
+
+    Returns:
+        One row per cycle: ``wall_seconds``, ``episodes``, ``success_rate`` (greedy, on fresh episodes).
+    """
+    torch.manual_seed(seed)
+    torch.set_num_threads(1)  # small networks: a second thread only adds contention (see TrainConfig.torch_threads)
+    rng = np.random.default_rng(seed)
+    envs = [BitFlippingEnv(n_bits, continuous=False) for _ in range(config.episodes_per_cycle)]
+    eval_envs = [BitFlippingEnv(n_bits, continuous=False) for _ in range(config.eval_episodes)]
+    env = envs[0]
+    q_network = mlp(2 * n_bits, config.hidden_sizes, n_bits)
+    q_target = copy.deepcopy(q_network)
+    optimizer = torch.optim.Adam(q_network.parameters(), lr=config.lr)
+    sampler = HerSampler(env.compute_reward, "future", config.her_k if use_her else 0.0)
+    buffer = EpisodeReplayBuffer(config.buffer_size, n_bits, n_bits, 1, n_bits, sampler)
+    clip_return = 1.0 / (1.0 - config.gamma)
+    history, episodes, start = [], 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        buffer.add_episodes(run_episodes(envs, q_network, config.epsilon, rng)[0])
+        episodes += len(envs)
+        for _ in range(config.updates_per_cycle):
+            batch = buffer.sample(config.batch_size, rng)
+            x = torch.as_tensor(np.concatenate([batch["observation"], batch["goal"]], axis=-1))
+            next_x = torch.as_tensor(np.concatenate([batch["next_observation"], batch["goal"]], axis=-1))
+            with torch.no_grad():
+                next_q = q_target(next_x).max(dim=-1).values
+            target = losses.td_target(torch.as_tensor(batch["reward"]), next_q, config.gamma, clip_return=clip_return)
+            chosen = torch.as_tensor(batch["action"][:, 0], dtype=torch.int64)
+            q = q_network(x).gather(1, chosen[:, None]).squeeze(1)
+            loss = losses.critic_loss(q, target)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+        losses.soft_update_(q_target, q_network, config.tau)
+        successes = run_episodes(eval_envs, q_network, 0.0, rng)[1]
+        history.append({"wall_seconds": round(time.perf_counter() - start, 2), "episodes": episodes, "success_rate": float(np.mean(successes))})
+        if history[-1]["success_rate"] >= target_success:
+            break
+    return history

@@ -1,0 +1,78 @@
+"""Real training runs, kept short: HER beats plain replay, FetchReach is learnt, runs resume."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from dh2_lite.cli import main as cli_main
+from dh2_lite.config import preset
+from dh2_lite.dqn import train_bit_flipping
+from dh2_lite.trained_policy import load_agent
+from dh2_lite.training import train
+
+
+def test_her_learns_15_bit_flipping_and_plain_dqn_does_not():
+    with_her = train_bit_flipping(15, use_her=True, seconds=45, target_success=0.5, seed=0)
+    without = train_bit_flipping(15, use_her=False, seconds=15, seed=0)
+    assert max(row["success_rate"] for row in with_her) >= 0.5, with_her[-5:]
+    assert max(row["success_rate"] for row in without) == 0.0
+    assert without[-1]["episodes"] > 500, "the plain run must have had a fair number of tries"
+
+
+def test_ddpg_her_learns_fetch_reach():
+    result = train("FetchReach-v4", "ddpg_her", preset("fast"), None, seconds=150, target_success=0.9, seed=0, progress=False)
+    assert result.stopped_because == "target success", [row["success_rate"] for row in result.history]
+    assert result.history[0]["success_rate"] < 0.9 or len(result.history) == 1
+
+
+def smoke_history(history):
+    return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in history]
+
+
+def test_same_seed_gives_the_same_curve():
+    runs = [train("FetchReach-v4", "ddpg_her", preset("smoke"), None, steps=400, seed=3, progress=False) for _ in range(2)]
+    assert smoke_history(runs[0].history) == smoke_history(runs[1].history)
+    other = train("FetchReach-v4", "ddpg_her", preset("smoke"), None, steps=400, seed=4, progress=False)
+    assert smoke_history(other.history) != smoke_history(runs[0].history)
+
+
+def test_checkpoint_round_trip_and_resume(tmp_path):
+    out = tmp_path / "run"
+    first = train("FetchReach-v4", "ddpg_her", preset("smoke"), out, steps=400, seed=0, progress=False)
+    agent, metadata = load_agent(out / "checkpoint.pt")
+    observation = {"observation": np.linspace(-1, 1, 10), "desired_goal": np.array([1.3, 0.7, 0.5])}
+    assert np.allclose(agent.act(observation), first.agent.act(observation))
+    assert metadata["env_steps"] == 400 and len(metadata["history"]) == len(first.history)
+
+    resumed = train("FetchReach-v4", "ddpg_her", preset("smoke"), out, steps=800, seed=0, resume=True, progress=False)
+    assert resumed.history[: len(first.history)] == first.history, "the resumed curve continues the saved one"
+    assert resumed.history[-1]["env_steps"] == 800
+    assert resumed.agent.updates == 2 * first.agent.updates
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert rows == resumed.history
+
+
+def test_dh2_trains_from_a_demonstration_file(tmp_path):
+    from dh2_lite.demo_file import save_demonstrations
+    from dh2_lite.scripted_experts import record_episodes
+
+    path = save_demonstrations(record_episodes("FetchReach-v4", 3, seed=0, progress=False), tmp_path / "reach.npz")
+    config = dataclasses.replace(preset("smoke"), q_filter=False)
+    result = train("FetchReach-v4", "dh2", config, None, steps=200, demos=path, progress=False)
+    assert result.history[-1]["bc_loss"] > 0.0
+
+
+def test_cli_train_eval_render(tmp_path, capsys):
+    out = tmp_path / "reach"
+    assert cli_main(["train", "--env", "FetchReach-v4", "--algo", "ddpg_her", "--preset", "smoke", "--steps", "200", "--seed", "1", "--out", str(out), "--no-progress"]) == 0
+    assert (out / "checkpoint.pt").is_file() and (out / "metrics.csv").is_file() and (out / "curve.png").is_file()
+    capsys.readouterr()
+    assert cli_main(["eval", "--checkpoint", str(out / "checkpoint.pt"), "--episodes", "3"]) == 0
+    line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert line["episodes"] == 3 and 0.0 <= line["success_rate"] <= 1.0 and "mean_return" in line and line["seed"] == 0
+    video = tmp_path / "reach.mp4"
+    assert cli_main(["render", "--checkpoint", str(out / "checkpoint.pt"), "--out", str(video), "--episodes", "1", "--size", "64"]) == 0
+    from dh2_lite.rendering import read_video
+
+    assert len(read_video(video)) >= 50
