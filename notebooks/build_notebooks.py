@@ -417,7 +417,7 @@ def her_batch(k, batch_size=256):
 t, future, relabel, reward = her_batch(4)
 print(" t  future  relabelled  reward")
 for i in range(8):
-    print(f"{t[i]:2d}  {future[i]:6d}  {str(bool(relabel[i])):>10}  {reward[i]:6.1f}")
+    print(f"{t[i]:2d}  {future[i]:6d}  {str(bool(relabel[i])):>10}  {float(reward[i]) or 0.0:6.1f}")
 '''),
     md("### How many successes does a batch hold? Move `k`.\n\nWith `k = 0` (no HER) almost every reward is −1; relabelling turns a large share of the batch into successes the critic can learn from."),
     code('''
