@@ -32,7 +32,7 @@ class GridWorld:
         ".##.#.#.",
         ".#..#.#.",
         ".#.##.#.",
-        "...#..#G",
+        "......#G",
     )
 
     def __init__(self, layout: tuple[str, ...] = DEFAULT_LAYOUT):

@@ -1,0 +1,58 @@
+"""Environment steps per second while collecting, against the bare environment.
+
+* bare: ``env.step`` with random actions through gymnasium, nothing else;
+* collecting: ``training.collect_episodes`` (actor forward pass on the batch
+  of environments, exploration noise, storing arrays).
+
+Run: ``python bench/bench_collection.py [--env FetchPush-v4] [--episodes 40]``.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from dh2_lite.agent import DDPGAgent
+from dh2_lite.config import preset
+from dh2_lite.envs import env_dimensions, make_env
+from dh2_lite.training import collect_episodes
+
+
+def bare_steps_per_second(env_id: str, steps: int) -> float:
+    env = make_env(env_id)
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def collecting_steps_per_second(env_id: str, episodes: int) -> float:
+    config = preset("fast")
+    envs = [make_env(env_id) for _ in range(config.episodes_per_cycle)]
+    agent = DDPGAgent(env_dimensions(envs[0]), config)
+    rng = np.random.default_rng(0)
+    steps, start = 0, time.perf_counter()
+    for cycle in range(episodes // len(envs)):
+        episodes_, _ = collect_episodes(envs, agent, [cycle * 10 + i for i in range(len(envs))], 0.2, 0.3, rng)
+        steps += episodes_["action"].shape[0] * episodes_["action"].shape[1]
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="FetchPush-v4")
+    parser.add_argument("--episodes", type=int, default=40)
+    args = parser.parse_args()
+    torch.set_num_threads(preset("fast").torch_threads)
+    bare = bare_steps_per_second(args.env, args.episodes * 50)
+    collecting = collecting_steps_per_second(args.env, args.episodes)
+    print(f"{args.env}: bare env {bare:.0f} steps/s, collecting with the agent {collecting:.0f} steps/s ({collecting / bare:.0%} of bare)")
+
+
+if __name__ == "__main__":
+    main()
