@@ -41,6 +41,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     parser.add_argument("--out", type=Path, help="run directory (default runs/bench/ENV-ALGO-seedK)")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--final-episodes", type=int, default=100, help="test the final policy on this many new episodes (0: skip)")
     args = parser.parse_args()
 
     config = dataclasses.replace(preset(args.preset), **dict(parse_override(item) for item in args.set))
@@ -51,6 +52,12 @@ def main() -> None:
 
         demos = record_episodes(args.env, args.demos, seed=10_000 + args.seed, noise=0.0, only_successful=True, progress=False)
     result = train(args.env, args.algo, config, out, seconds=args.seconds, target_success=args.target, seed=args.seed, demos=demos, resume=args.resume, progress=False)
+    final = None
+    if args.final_episodes:
+        from dh2_lite.evaluation import evaluate
+        from dh2_lite.training import make_task_env
+
+        final = evaluate(result.agent.act, make_task_env(args.env), args.final_episodes, seed=0)["success_rate"]
     reached = next((row for row in result.history if row["success_rate"] >= args.target), None)
     summary = {
         "env": args.env, "algo": args.algo, "preset": args.preset, "overrides": args.set, "seed": args.seed, "target": args.target,
@@ -60,6 +67,7 @@ def main() -> None:
         "final_success": result.history[-1]["success_rate"] if result.history else None,
         "best_success": max((row["success_rate"] for row in result.history), default=None),
         "wall_seconds": result.history[-1]["wall_seconds"] if result.history else 0.0,
+        f"success_over_{args.final_episodes}_fresh_episodes": final,
     }
     print(json.dumps(summary))
 

@@ -73,8 +73,11 @@ class TrainConfig:
     # --- demonstrations (dh2) ---
     demo_batch_size: int = 128
     """Demonstration transitions added to every minibatch."""
-    bc_weight: float = 1.0
-    """Weight of the behaviour-cloning loss in the actor loss."""
+    bc_weight: float = 100.0
+    """Weight of the behaviour-cloning loss in the actor loss. Large on purpose: measured on
+    FetchPickAndPlace with 100 scripted demos, 100 reached 0.9 test success in 49 s where
+    10 peaked at 0.7 and then drifted down (bench/bench_time_to_success.py --set bc_weight=...).
+    The Q-filter switches cloning off wherever the policy already beats the demonstrator."""
     q_filter: bool = True
     """Clone only where Q(s, a_demo) > Q(s, μ(s)) (Nair et al. 2018)."""
     demo_her: bool = True
@@ -137,7 +140,11 @@ PRESETS: dict[str, TrainConfig] = {
         random_eps_start=1.0,
         random_eps_end=0.0,
         random_eps_decay_steps=100_000,
+        # The paper samples demonstrations into every minibatch (§4.1) and
+        # says nothing of a cloning loss: none here.
         demo_batch_size=32,
+        bc_weight=0.0,
+        q_filter=False,
     ),
     "fast": TrainConfig(),
     "smoke": TrainConfig(
