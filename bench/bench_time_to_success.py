@@ -15,6 +15,7 @@ import argparse
 import ast
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 from dh2_lite.config import preset
@@ -41,6 +42,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     parser.add_argument("--out", type=Path, help="run directory (default runs/bench/ENV-ALGO-seedK)")
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--record", type=Path, help="also keep the summary in this results file (results/results.json)")
     parser.add_argument("--final-episodes", type=int, default=100, help="test the final policy on this many new episodes (0: skip)")
     args = parser.parse_args()
 
@@ -69,7 +71,20 @@ def main() -> None:
         "wall_seconds": result.history[-1]["wall_seconds"] if result.history else 0.0,
         f"success_over_{args.final_episodes}_fresh_episodes": final,
     }
+    summary["command"] = "python bench/bench_time_to_success.py " + " ".join(sys.argv[1:])
     print(json.dumps(summary))
+    if args.record:
+        record(summary, args.record)
+
+
+def record(summary: dict, path: Path) -> None:
+    """Keep ``summary`` as the row for its (env, algo) in the results file notebook 06 reads."""
+    rows = json.loads(path.read_text())["results"] if path.exists() else []
+    rows = [row for row in rows if (row["env_id"], row["algo"]) != (summary["env"], summary["algo"])]
+    final = next(value for key, value in summary.items() if key.startswith("success_over_"))
+    rows.append({"env_id": summary["env"], "algo": summary["algo"], "success_rate": final, **summary})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"results": sorted(rows, key=lambda row: (row["env_id"], row["algo"]))}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
