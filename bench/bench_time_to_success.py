@@ -57,7 +57,7 @@ def main() -> None:
     final = None
     if args.final_episodes:
         from dh2_lite.evaluation import evaluate
-        from dh2_lite.training import make_task_env
+        from dh2_lite.envs import make_task_env
 
         final = evaluate(result.agent.act, make_task_env(args.env), args.final_episodes, seed=0)["success_rate"]
     reached = next((row for row in result.history if row["success_rate"] >= args.target), None)

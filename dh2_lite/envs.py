@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -153,3 +154,16 @@ def env_dimensions(env: "gymnasium.Env") -> EnvDimensions:
         action_dim=int(env.action_space.shape[0]),
         horizon=int(env.spec.max_episode_steps),
     )
+
+
+def make_task_env(env_id: str, render_mode: str | None = None, width: int = 480, height: int = 480):
+    """A Fetch task (``make_env``) or ``BitFlipping-N``, the N-bit toy of ``dh2_lite.toy_envs``.
+
+    The training loop accepts both, so lessons and tests can train on the toy in seconds.
+    """
+    match = re.fullmatch(r"BitFlipping-(\d+)", env_id)
+    if match:
+        from dh2_lite.toy_envs import BitFlippingEnv
+
+        return BitFlippingEnv(int(match.group(1)))
+    return make_env(env_id, render_mode=render_mode, width=width, height=height)

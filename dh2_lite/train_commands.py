@@ -60,7 +60,7 @@ def run_train(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     from dh2_lite.evaluation import evaluate
     from dh2_lite.trained_policy import load_agent
-    from dh2_lite.training import make_task_env
+    from dh2_lite.envs import make_task_env
 
     agent, metadata = load_agent(args.checkpoint)
     result = evaluate(agent.act, make_task_env(metadata["env_id"]), args.episodes, args.seed)
@@ -71,7 +71,7 @@ def run_eval(args: argparse.Namespace) -> int:
 def run_render(args: argparse.Namespace) -> int:
     from dh2_lite.rendering import render_episode, save_video
     from dh2_lite.trained_policy import load_agent
-    from dh2_lite.training import make_task_env
+    from dh2_lite.envs import make_task_env
 
     agent, metadata = load_agent(args.checkpoint)
     env = make_task_env(metadata["env_id"], render_mode="rgb_array", width=args.size, height=args.size)

@@ -14,7 +14,6 @@ import csv
 import io
 import json
 import math
-import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,27 +25,18 @@ from dh2_lite.agent import DDPGAgent
 from dh2_lite.checkpoint import atomic_write_bytes, load_checkpoint, load_torch, save_checkpoint, save_torch
 from dh2_lite.config import ALGORITHMS, TrainConfig
 from dh2_lite.demo_buffer import DemoBuffer, mix_batches
-from dh2_lite.envs import EnvDimensions, env_dimensions, make_env
+from dh2_lite.envs import EnvDimensions, env_dimensions, make_task_env
 from dh2_lite.errors import UserError
 from dh2_lite.evaluation import evaluate
 from dh2_lite.exploration import explore, linear_epsilon
 from dh2_lite.her import HerSampler
 from dh2_lite.replay_buffer import EpisodeReplayBuffer
-from dh2_lite.toy_envs import BitFlippingEnv
 
 CHECKPOINT_SECONDS = 60.0
 """The replay buffer can be tens of MB, so full checkpoints are written at most this often (and at the end)."""
 
 EVAL_SEED = 1_000_000
 """Test episodes use seeds EVAL_SEED, EVAL_SEED + 1, ...: the same start states at every evaluation."""
-
-
-def make_task_env(env_id: str, render_mode: str | None = None, width: int = 480, height: int = 480):
-    """A Fetch task (``dh2_lite.envs.make_env``) or ``BitFlipping-N``, the N-bit toy."""
-    match = re.fullmatch(r"BitFlipping-(\d+)", env_id)
-    if match:
-        return BitFlippingEnv(int(match.group(1)))
-    return make_env(env_id, render_mode=render_mode, width=width, height=height)
 
 
 def default_device() -> str:
@@ -124,6 +114,125 @@ def _write_metrics(out_dir: Path, history: list[dict]) -> None:
     atomic_write_bytes(out_dir / "metrics.csv", text.getvalue().encode())
 
 
+class TrainingRun:
+    """The state of one run: environments, buffers, agent, counters and history.
+
+    ``train`` drives it; a notebook can too (``run_epoch`` one at a time).
+    Built fresh, or from ``out_dir/checkpoint.pt`` when that exists (which
+    the caller must have asked for with ``resume``).
+    """
+
+    def __init__(self, env_id: str, algo: str, config: TrainConfig, out_dir: Path | None, seed: int, demos, device: str | None):
+        self.env_id, self.algo, self.seed, self.out_dir = env_id, algo, seed, out_dir
+        saved = load_checkpoint(out_dir / "checkpoint.pt") if out_dir is not None and (out_dir / "checkpoint.pt").exists() else None
+        if saved is not None:
+            metadata = saved[1]
+            if metadata["env_id"] != env_id or metadata["algo"] != algo:
+                raise UserError(f"{out_dir / 'checkpoint.pt'} is a {metadata['algo']} run on {metadata['env_id']}, not {algo} on {env_id}; resume it with those, or choose another --out")
+            config = TrainConfig.from_dict(metadata["config"])  # a resumed run keeps its own settings
+        config.validate()
+        self.config = config
+
+        torch.manual_seed(seed)
+        torch.set_num_threads(config.torch_threads)
+        self.rng = np.random.default_rng(seed)
+        self.envs = [make_task_env(env_id) for _ in range(config.episodes_per_cycle)]
+        self.eval_env = make_task_env(env_id)
+        self.dimensions = env_dimensions(self.envs[0])
+        dims = self.dimensions
+        reward_function = self.envs[0].unwrapped.compute_reward
+        sampler = HerSampler(reward_function, config.her_strategy, 0.0 if algo == "ddpg" else config.her_k)
+        self.buffer = EpisodeReplayBuffer(config.buffer_size, dims.observation_dim, dims.goal_dim, dims.action_dim, dims.horizon, sampler)
+        self.demo_buffer = None
+        if algo == "dh2":
+            demo_sampler = HerSampler(reward_function, config.her_strategy, config.her_k if config.demo_her else 0.0)
+            self.demo_buffer = _load_demo_buffer(demos, env_id, dims, demo_sampler)
+        self.agent = DDPGAgent(dims, config, device or default_device())
+
+        self.history: list[dict] = []
+        self.env_steps = self.episodes = 0
+        self.wall_seconds_before = 0.0  # time spent before a resume
+        if saved is not None:
+            self._restore(*saved)
+        elif self.demo_buffer is not None:
+            self.agent.update_normalizers(self.demo_buffer.storage)
+        self.started = time.perf_counter()
+
+    @property
+    def wall_seconds(self) -> float:
+        """Wall-clock seconds of the whole run, resumes included."""
+        return self.wall_seconds_before + time.perf_counter() - self.started
+
+    def stop_reason(self, seconds: float | None, steps: int | None, target_success: float | None) -> str | None:
+        """Why the run should stop now, or None to go on."""
+        if seconds is not None and self.wall_seconds >= seconds:
+            return "time budget"
+        if steps is not None and self.env_steps >= steps:
+            return "step budget"
+        if target_success is not None and self.history and self.history[-1]["success_rate"] >= target_success:
+            return "target success"
+        return None
+
+    def run_cycle(self, logs: list[dict]) -> np.ndarray:
+        """Collect one episode per env, store them, make the cycle's updates. Returns (N,) successes."""
+        config = self.config
+        self.epsilon = linear_epsilon(self.env_steps, config.random_eps_start, config.random_eps_end, config.random_eps_decay_steps)
+        seeds = [int(s) for s in self.rng.integers(0, 2**31 - 1, size=len(self.envs))]
+        episodes, success = collect_episodes(self.envs, self.agent, seeds, config.noise_std, self.epsilon, self.rng)
+        self.buffer.add_episodes(episodes)
+        self.agent.update_normalizers(episodes)
+        self.env_steps += len(self.envs) * self.dimensions.horizon
+        self.episodes += len(self.envs)
+        for _ in range(config.updates_per_cycle):
+            batch = self.buffer.sample(config.batch_size, self.rng)
+            is_demo = None
+            if self.demo_buffer is not None:
+                batch, is_demo = mix_batches(batch, self.demo_buffer.sample(config.demo_batch_size, self.rng))
+            logs.append(self.agent.update(batch, is_demo))
+        return success
+
+    def run_epoch(self) -> dict:
+        """``cycles_per_epoch`` cycles, then a test of the greedy policy; appends and returns the log row."""
+        logs: list[dict] = []
+        train_success = np.concatenate([self.run_cycle(logs) for _ in range(self.config.cycles_per_epoch)])
+        test = evaluate(self.agent.act, self.eval_env, self.config.eval_episodes, EVAL_SEED)
+        row = {
+            "wall_seconds": round(self.wall_seconds, 2),
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "updates": self.agent.updates,
+            "success_rate": test["success_rate"],
+            "train_success_rate": float(train_success.mean()),
+            "epsilon": round(self.epsilon, 4),
+        }
+        for key in ("mean_q", "critic_loss", "actor_loss", "bc_loss"):
+            row[key] = float(np.mean([log[key] for log in logs])) if logs else math.nan
+        self.history.append(row)
+        return row
+
+    def metadata(self) -> dict:
+        """Everything but tensors that a checkpoint keeps: JSON-able."""
+        return {
+            "env_id": self.env_id, "algo": self.algo, "seed": self.seed, "config": self.config.to_dict(),
+            "dimensions": vars(self.dimensions), "history": self.history, "env_steps": self.env_steps,
+            "episodes": self.episodes, "wall_seconds": self.wall_seconds, "numpy_rng": self.rng.bit_generator.state,
+        }
+
+    def save(self) -> None:
+        """Write the replay buffer, then the checkpoint that refers to it, each atomically."""
+        save_torch(self.buffer.state_dict_tensors(), self.out_dir / "replay_buffer.pt")
+        save_checkpoint(self.out_dir / "checkpoint.pt", {**self.agent.state_dict(), "torch_rng": torch.get_rng_state()}, self.metadata())
+
+    def _restore(self, agent_state: dict, metadata: dict) -> None:
+        self.agent.load_state_dict(agent_state)
+        torch.set_rng_state(agent_state["torch_rng"])
+        self.rng.bit_generator.state = metadata["numpy_rng"]
+        self.history = metadata["history"]
+        self.env_steps, self.episodes, self.wall_seconds_before = metadata["env_steps"], metadata["episodes"], metadata["wall_seconds"]
+        buffer_state = load_torch(self.out_dir / "replay_buffer.pt", what="replay buffer")
+        self.buffer.load_state_dict({key: value.numpy() if isinstance(value, torch.Tensor) else value for key, value in buffer_state.items()})
+
+
 def train(
     env_id: str,
     algo: str,
@@ -152,123 +261,26 @@ def train(
     """
     _check_arguments(env_id, algo, demos, seconds, steps, target_success)
     out_dir = Path(out_dir) if out_dir is not None else None
-    checkpoint_path = out_dir / "checkpoint.pt" if out_dir else None
-    saved = None
-    if checkpoint_path is not None and checkpoint_path.exists():
-        if not resume:
-            raise UserError(f"{out_dir} already holds a run; pass --resume to continue it, or choose another --out (nothing was overwritten)")
-        saved = load_checkpoint(checkpoint_path)
-        metadata = saved[1]
-        if metadata["env_id"] != env_id or metadata["algo"] != algo:
-            raise UserError(f"{checkpoint_path} is a {metadata['algo']} run on {metadata['env_id']}, not {algo} on {env_id}; resume it with those, or choose another --out")
-        config = TrainConfig.from_dict(metadata["config"])
-    config.validate()
-
-    torch.manual_seed(seed)
-    torch.set_num_threads(config.torch_threads)
-    rng = np.random.default_rng(seed)
-    envs = [make_task_env(env_id) for _ in range(config.episodes_per_cycle)]
-    eval_env = make_task_env(env_id)
-    dimensions = env_dimensions(envs[0])
-    reward_function = envs[0].unwrapped.compute_reward
-    her_k = 0.0 if algo == "ddpg" else config.her_k
-    sampler = HerSampler(reward_function, config.her_strategy, her_k)
-    buffer = EpisodeReplayBuffer(config.buffer_size, dimensions.observation_dim, dimensions.goal_dim, dimensions.action_dim, dimensions.horizon, sampler)
-    demo_buffer = None
-    if algo == "dh2":
-        demo_sampler = HerSampler(reward_function, config.her_strategy, config.her_k if config.demo_her else 0.0)
-        demo_buffer = _load_demo_buffer(demos, env_id, dimensions, demo_sampler)
-    agent = DDPGAgent(dimensions, config, device or default_device())
-
-    history: list[dict] = []
-    env_steps = episodes_done = 0
-    wall_before = 0.0
-    if saved is not None:
-        agent_state, metadata = saved
-        agent.load_state_dict(agent_state)
-        history = metadata["history"]
-        env_steps, episodes_done, wall_before = metadata["env_steps"], metadata["episodes"], metadata["wall_seconds"]
-        rng.bit_generator.state = metadata["numpy_rng"]
-        torch.set_rng_state(agent_state["torch_rng"])
-        buffer_state = load_torch(out_dir / "replay_buffer.pt", what="replay buffer")
-        buffer.load_state_dict({key: value.numpy() if isinstance(value, torch.Tensor) else value for key, value in buffer_state.items()})
-    elif demo_buffer is not None:
-        agent.update_normalizers(demo_buffer.storage)
+    if out_dir is not None and (out_dir / "checkpoint.pt").exists() and not resume:
+        raise UserError(f"{out_dir} already holds a run; pass --resume to continue it, or choose another --out (nothing was overwritten)")
+    run = TrainingRun(env_id, algo, config, out_dir, seed, demos, device)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-
-    def metadata_now() -> dict:
-        return {
-            "env_id": env_id, "algo": algo, "seed": seed, "config": config.to_dict(), "dimensions": vars(dimensions),
-            "history": history, "env_steps": env_steps, "episodes": episodes_done, "wall_seconds": wall_seconds(),
-            "numpy_rng": rng.bit_generator.state,
-        }
-
-    def save_everything() -> None:
-        if out_dir is None:
-            return
-        save_torch(buffer.state_dict_tensors(), out_dir / "replay_buffer.pt")
-        save_checkpoint(checkpoint_path, {**agent.state_dict(), "torch_rng": torch.get_rng_state()}, metadata_now())
-
-    start = time.perf_counter()
-
-    def wall_seconds() -> float:
-        return wall_before + time.perf_counter() - start
-
-    def budget_left() -> str | None:
-        if seconds is not None and wall_seconds() >= seconds:
-            return "time budget"
-        if steps is not None and env_steps >= steps:
-            return "step budget"
-        if target_success is not None and history and history[-1]["success_rate"] >= target_success:
-            return "target success"
-        return None
-
-    bar = _progress_bar(progress, seconds, steps, env_steps, wall_before)
+    bar = _progress_bar(progress, seconds, steps, run.env_steps, run.wall_seconds_before)
     last_save = time.perf_counter()
-    stopped_because = budget_left()
-    while stopped_because is None:
-        epoch_logs, train_success = [], []
-        for _ in range(config.cycles_per_epoch):
-            epsilon = linear_epsilon(env_steps, config.random_eps_start, config.random_eps_end, config.random_eps_decay_steps)
-            seeds = [int(s) for s in rng.integers(0, 2**31 - 1, size=len(envs))]
-            episodes, success = collect_episodes(envs, agent, seeds, config.noise_std, epsilon, rng)
-            buffer.add_episodes(episodes)
-            agent.update_normalizers(episodes)
-            env_steps += len(envs) * dimensions.horizon
-            episodes_done += len(envs)
-            train_success.extend(success)
-            for _ in range(config.updates_per_cycle):
-                batch = buffer.sample(config.batch_size, rng)
-                is_demo = None
-                if demo_buffer is not None:
-                    batch, is_demo = mix_batches(batch, demo_buffer.sample(config.demo_batch_size, rng))
-                epoch_logs.append(agent.update(batch, is_demo))
-        result = evaluate(agent.act, eval_env, config.eval_episodes, EVAL_SEED)
-        row = {
-            "wall_seconds": round(wall_seconds(), 2),
-            "env_steps": env_steps,
-            "episodes": episodes_done,
-            "updates": agent.updates,
-            "success_rate": result["success_rate"],
-            "train_success_rate": float(np.mean(train_success)),
-            "epsilon": round(epsilon, 4),
-        }
-        for key in ("mean_q", "critic_loss", "actor_loss", "bc_loss"):
-            row[key] = float(np.mean([log[key] for log in epoch_logs])) if epoch_logs else math.nan
-        history.append(row)
-        stopped_because = budget_left()
+    while (stopped_because := run.stop_reason(seconds, steps, target_success)) is None:
+        row = run.run_epoch()
         if out_dir is not None:
-            _write_metrics(out_dir, history)
-            if stopped_because is not None or time.perf_counter() - last_save > CHECKPOINT_SECONDS:
-                save_everything()
+            _write_metrics(out_dir, run.history)
+            if run.stop_reason(seconds, steps, target_success) or time.perf_counter() - last_save > CHECKPOINT_SECONDS:
+                run.save()
                 last_save = time.perf_counter()
         _advance_bar(bar, row, seconds, steps)
     if bar is not None:
         bar.close()
-    if out_dir is not None and not history:
-        save_everything()
-    return TrainResult(history, agent, out_dir, stopped_because, metadata_now())
+    if out_dir is not None and not (out_dir / "checkpoint.pt").exists():
+        run.save()
+    return TrainResult(run.history, run.agent, out_dir, stopped_because, run.metadata())
 
 
 def _progress_bar(progress: bool, seconds, steps, env_steps: int, wall_before: float):
