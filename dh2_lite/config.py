@@ -23,8 +23,10 @@ class TrainConfig:
     """Hyperparameters of DDPG + HER + demonstrations."""
 
     # --- networks (§5.4) ---
-    hidden_sizes: tuple[int, ...] = (256, 256, 256)
-    """Width of each hidden layer of the actor and of the critic."""
+    hidden_sizes: tuple[int, ...] = (128, 128, 128)
+    """Width of each hidden layer of the actor and of the critic. 3×128 rather than the HER
+    literature's 3×256: on one CPU thread it processes ~3.5× more samples per second at
+    batch 512-1024 (bench/bench_updates.py), and on FetchPush it learnt faster in wall-clock."""
     batch_norm: bool = False
     """Batch normalisation after every hidden layer (the paper uses it)."""
 
@@ -39,7 +41,7 @@ class TrainConfig:
     """Soft target update rate: θ' ← τθ + (1 − τ)θ' every ``target_update_interval`` updates."""
     target_update_interval: int = 40
     """Updates between soft target updates (1 = after every update, as the paper)."""
-    batch_size: int = 256
+    batch_size: int = 512
     """Agent transitions per minibatch (demonstration samples come on top)."""
     buffer_size: int = 1_000_000
     """Replay capacity in transitions."""
@@ -84,12 +86,12 @@ class TrainConfig:
     """Relabel demonstration goals with HER too."""
 
     # --- the loop ---
-    episodes_per_cycle: int = 2
+    episodes_per_cycle: int = 4
     """Episodes collected (one per parallel environment) before each round of updates."""
     updates_per_cycle: int = 40
     """Gradient updates after each collection."""
     cycles_per_epoch: int = 10
-    """Cycles between evaluations (and checkpoints)."""
+    """Cycles between evaluations (and checkpoints): 2,000 environment steps with the defaults."""
     eval_episodes: int = 10
     """Deterministic test episodes per evaluation."""
     torch_threads: int = 1
@@ -152,6 +154,7 @@ PRESETS: dict[str, TrainConfig] = {
         batch_size=32,
         buffer_size=10_000,
         demo_batch_size=8,
+        episodes_per_cycle=2,
         updates_per_cycle=4,
         target_update_interval=4,
         cycles_per_epoch=2,
