@@ -87,6 +87,7 @@ def test_missing_and_corrupted_checkpoints(tmp_path, capsys, trained_run):
     assert code == 2 and "not a readable dh2_lite checkpoint" in err and len(err.splitlines()) == 1, err
 
 
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol")
 def test_a_pickled_object_in_a_checkpoint_is_refused(tmp_path, capsys):
     import pickle
 
