@@ -227,6 +227,18 @@ def test_teleop_recorder_makes_a_valid_file(tmp_path: Path) -> None:
     assert loaded.seed.tolist() == [3, 5, 6] and loaded.success[0]
     assert np.all(loaded.action[0, 20:] == 0.0)
 
+    # The file plugs into the learning engine's demonstration buffer.
+    from dh2_lite.demo_buffer import DemoBuffer
+    from dh2_lite.her import HerSampler
+    from dh2_lite.envs import make_env
+
+    env = make_env("FetchReach-v4")
+    batch = DemoBuffer(loaded.episodes(), HerSampler(env.unwrapped.compute_reward, k=0)).sample(64, np.random.default_rng(0))
+    assert batch["observation"].shape == (64, 10) and batch["action"].shape == (64, 4)
+    recorded_actions = {tuple(row) for row in loaded.action.reshape(-1, 4).astype(np.float32)}
+    assert all(tuple(row) in recorded_actions for row in batch["action"])
+    env.close()
+
 
 def test_teleop_refuses_a_51st_step() -> None:
     from dh2_lite.errors import UserError
