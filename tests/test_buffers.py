@@ -73,3 +73,26 @@ def test_normalizer_standardises_and_clips():
     copy = RunningNormalizer(2)
     copy.load_state_dict(normalizer.state_dict())
     assert np.allclose(copy.normalize(data[:10]), out[:10])
+
+
+def test_paper_epsilon_decays_linearly_then_stays():
+    from dh2_lite.config import preset
+    from dh2_lite.exploration import linear_epsilon
+
+    paper = preset("paper")
+    at = lambda step: linear_epsilon(step, paper.random_eps_start, paper.random_eps_end, paper.random_eps_decay_steps)
+    assert (at(0), at(50_000), at(100_000), at(300_000)) == (1.0, 0.5, 0.0, 0.0)
+
+
+def test_exploration_noise_and_random_actions():
+    from dh2_lite.exploration import explore
+
+    rng = np.random.default_rng(0)
+    policy = np.full((10_000, 4), 0.9, dtype=np.float32)
+    assert np.array_equal(explore(policy, 0.0, 0.0, rng), policy)
+    assert explore(policy, 0.2, 0.0, rng).max() == 1.0, "noisy actions are clipped to the action range"
+    centred = explore(np.zeros_like(policy), 0.2, 0.0, rng)
+    assert abs(float(centred.std()) - 0.2) < 0.01
+    mixed = explore(policy, 0.0, 0.3, rng)
+    random_rows = np.any(mixed != 0.9, axis=1)
+    assert abs(random_rows.mean() - 0.3) < 0.02 and mixed.min() >= -1.0
