@@ -146,35 +146,20 @@ PAPER_TABLE_1: dict[str, dict[str, float]] = {
 def read_results(path: str | os.PathLike) -> tuple[dict[str, dict[str, float]], str]:
     """Measured success rates ``{env_id: {algo: success_rate}}`` from a results file, and a note.
 
+    The file is what ``bench/bench_time_to_success.py --record`` writes:
+    ``{"results": [{"env_id": ..., "algo": ..., "success_rate": ..., ...}, ...]}``.
     Read defensively: a missing or malformed file gives ``({}, reason)``.
-    Accepted layouts: ``{env_id: {algo: number | {"success_rate": number, ...}}}``,
-    a list of rows ``[{"env_id", "algo", "success_rate"}, ...]``, or either of
-    those under a top-level ``"results"`` key.
     """
     import json
-    import math
 
     path = Path(path)
     if not path.is_file():
         return {}, f"{path} does not exist yet: no measured numbers to show"
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
+        rows = json.loads(path.read_text())["results"]
+        measured: dict[str, dict[str, float]] = {}
+        for row in rows:
+            measured.setdefault(str(row["env_id"]), {})[str(row["algo"])] = float(row["success_rate"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
         return {}, f"{path} could not be read ({type(error).__name__}: {error})"
-    if isinstance(data, dict) and "results" in data:
-        data = data["results"]
-    rows: list[tuple[str, str, object]] = []
-    if isinstance(data, list):
-        rows = [(r.get("env_id") or r.get("env") or r.get("task"), r.get("algo") or r.get("algorithm"), r) for r in data if isinstance(r, dict)]
-    elif isinstance(data, dict):
-        rows = [(env_id, algo, value) for env_id, per_algo in data.items() if isinstance(per_algo, dict) for algo, value in per_algo.items()]
-    measured: dict[str, dict[str, float]] = {}
-    for env_id, algo, value in rows:
-        if isinstance(value, dict):
-            value = next((value[key] for key in ("success_rate", "final_success_rate", "success", "final_success") if key in value), None)
-        if env_id is None or algo is None or not isinstance(value, (int, float)) or isinstance(value, bool) or math.isnan(value):
-            continue
-        measured.setdefault(str(env_id), {})[str(algo)] = float(value)
-    if not measured:
-        return {}, f"{path} holds no success rates in a layout this notebook knows"
     return measured, f"measured numbers read from {path}"
