@@ -21,9 +21,16 @@ def test_her_learns_15_bit_flipping_and_plain_dqn_does_not():
 
 
 def test_ddpg_her_learns_fetch_reach():
+    from dh2_lite.agent import DDPGAgent
+    from dh2_lite.envs import env_dimensions, make_env
+    from dh2_lite.evaluation import evaluate
+
     result = train("FetchReach-v4", "ddpg_her", preset("fast"), None, seconds=150, target_success=0.9, seed=0, progress=False)
     assert result.stopped_because == "target success", [row["success_rate"] for row in result.history]
-    assert result.history[0]["success_rate"] < 0.9 or len(result.history) == 1
+    env = make_env("FetchReach-v4")
+    untrained = DDPGAgent(env_dimensions(env), preset("fast"))
+    trained_success = evaluate(result.agent.act, env, 20, seed=5)["success_rate"]
+    assert trained_success >= 0.8 > evaluate(untrained.act, env, 20, seed=5)["success_rate"] + 0.3
 
 
 def smoke_history(history):
