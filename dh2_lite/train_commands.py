@@ -75,9 +75,12 @@ def run_render(args: argparse.Namespace) -> int:
 
     agent, metadata = load_agent(args.checkpoint)
     env = make_task_env(metadata["env_id"], render_mode="rgb_array", width=args.size, height=args.size)
-    frames = []
-    for episode in range(args.episodes):
-        frames.extend(render_episode(env, agent.act, seed=args.seed + episode, max_steps=None))
+    try:
+        frames = []
+        for episode in range(args.episodes):
+            frames.extend(render_episode(env, agent.act, seed=args.seed + episode, max_steps=None))
+    finally:
+        env.close()  # frees the GL context now, not in a noisy __del__ at exit
     path = save_video(frames, args.out)
     print(f"wrote {len(frames)} frames of {metadata['algo']} on {metadata['env_id']} to {path}")
     return 0
