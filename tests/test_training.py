@@ -83,3 +83,11 @@ def test_cli_train_eval_render(tmp_path, capsys):
     from dh2_lite.rendering import read_video
 
     assert len(read_video(video)) >= 50
+
+
+def test_batch_norm_networks_train_and_act():
+    """The paper's networks use batch norm: updates run in train mode, acting (one sample) in eval mode."""
+    config = dataclasses.replace(preset("smoke"), batch_norm=True, hidden_sizes=(16, 16, 16, 16))
+    result = train("FetchReach-v4", "ddpg_her", config, None, steps=200, progress=False)
+    assert np.isfinite(result.history[-1]["critic_loss"])
+    assert result.agent.actor_target.body[1].running_mean.abs().sum() > 0, "target batch-norm statistics follow the online network"
