@@ -134,6 +134,29 @@ def load_impl(module_name: str, impl: str | os.PathLike | None = None) -> Simple
     )
 
 
+def agent_losses(impl: str | os.PathLike | None = None) -> SimpleNamespace:
+    """The student's exercise 2 and 4 functions, in the shape ``DDPGAgent(losses=...)`` expects.
+
+    So the Fetch agent of lesson 05 learns with the student's TD target, losses,
+    Q-filter and soft update. Two details are not part of the exercises, and the
+    library adds them around the student's functions: clipping the TD target to
+    ``[-clip_return, 0]`` and the actor's action penalty.
+    """
+    ex02, ex04 = load_impl("ex02_ddpg", impl), load_impl("ex04_demos", impl)
+
+    def td_target(reward, next_q, gamma, done=None, clip_return=None):
+        target = ex02.td_target(reward, next_q, gamma, done)
+        return target if clip_return is None else target.clamp(-clip_return, 0.0)
+
+    def actor_loss(q_of_policy, policy_action, action_l2=0.0):
+        return ex02.actor_loss(q_of_policy) + action_l2 * (policy_action**2).mean()
+
+    return SimpleNamespace(
+        td_target=td_target, critic_loss=ex02.critic_loss, actor_loss=actor_loss,
+        q_filter_mask=ex04.q_filter, bc_loss=ex04.bc_loss, soft_update_=ex02.soft_update_,
+    )
+
+
 PAPER_TABLE_1: dict[str, dict[str, float]] = {
     "FetchReach-v4": {"dh2": 0.99, "ddpg_her": 0.86},
     "FetchPush-v4": {"dh2": 0.99, "ddpg_her": 0.86},

@@ -122,7 +122,7 @@ class TrainingRun:
     the caller must have asked for with ``resume``).
     """
 
-    def __init__(self, env_id: str, algo: str, config: TrainConfig, out_dir: Path | None, seed: int, demos, device: str | None):
+    def __init__(self, env_id: str, algo: str, config: TrainConfig, out_dir: Path | None, seed: int, demos, device: str | None, losses=None):
         self.env_id, self.algo, self.seed, self.out_dir = env_id, algo, seed, out_dir
         saved = load_checkpoint(out_dir / "checkpoint.pt") if out_dir is not None and (out_dir / "checkpoint.pt").exists() else None
         if saved is not None:
@@ -147,7 +147,7 @@ class TrainingRun:
         if algo == "dh2":
             demo_sampler = HerSampler(reward_function, config.her_strategy, config.her_k if config.demo_her else 0.0)
             self.demo_buffer = _load_demo_buffer(demos, env_id, dims, demo_sampler)
-        self.agent = DDPGAgent(dims, config, device or default_device())
+        self.agent = DDPGAgent(dims, config, device or default_device(), losses)
 
         self.history: list[dict] = []
         self.env_steps = self.episodes = 0
@@ -247,6 +247,7 @@ def train(
     resume: bool = False,
     progress: bool = True,
     device: str | None = None,
+    losses=None,
 ) -> TrainResult:
     """Train ``algo`` (``ddpg``, ``ddpg_her`` or ``dh2``) on ``env_id``.
 
@@ -258,12 +259,14 @@ def train(
         seconds, steps, target_success: stop at whichever comes first.
         demos: a demonstration file path or ``Demonstrations`` (``dh2`` only).
         resume: continue the run saved in ``out_dir``.
+        losses: the math the agent uses (default ``dh2_lite.losses``); a notebook
+            passes ``dh2_lite.course.agent_losses()`` to train with the student's own.
     """
     _check_arguments(env_id, algo, demos, seconds, steps, target_success)
     out_dir = Path(out_dir) if out_dir is not None else None
     if out_dir is not None and (out_dir / "checkpoint.pt").exists() and not resume:
         raise UserError(f"{out_dir} already holds a run; pass --resume to continue it, or choose another --out (nothing was overwritten)")
-    run = TrainingRun(env_id, algo, config, out_dir, seed, demos, device)
+    run = TrainingRun(env_id, algo, config, out_dir, seed, demos, device, losses)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     bar = _progress_bar(progress, seconds, steps, run.env_steps, run.wall_seconds_before)

@@ -634,13 +634,17 @@ from dh2_lite.scripted_experts import record_episodes
 from dh2_lite.training import train
 from dh2_lite.plotting import plot_learning_curves
 
+from dh2_lite.course import agent_losses
+
 ENV_ID = "FetchPush-v4"
 config = preset("smoke" if SMOKE else "fast")
 budget = dict(steps=200) if SMOKE else dict(seconds=240)
 demos = record_episodes(ENV_ID, episodes=4 if SMOKE else 100, seed=0, noise=0.05, only_successful=True, progress=False)
+# Your TD target, losses, Q-filter and soft update (exercises 2 and 4) drive the agent.
+your_losses = agent_losses()
 results = {
-    "ddpg_her": train(ENV_ID, "ddpg_her", config, seed=0, progress=False, **budget),
-    "dh2": train(ENV_ID, "dh2", config, seed=0, demos=demos, progress=False, **budget),
+    "ddpg_her": train(ENV_ID, "ddpg_her", config, seed=0, progress=False, losses=your_losses, **budget),
+    "dh2": train(ENV_ID, "dh2", config, seed=0, demos=demos, progress=False, losses=your_losses, **budget),
 }
 plot_learning_curves({algo: result.history for algo, result in results.items()}, x="wall_seconds", title=ENV_ID);
 '''),

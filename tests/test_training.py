@@ -91,3 +91,14 @@ def test_batch_norm_networks_train_and_act():
     result = train("FetchReach-v4", "ddpg_her", config, None, steps=200, progress=False)
     assert np.isfinite(result.history[-1]["critic_loss"])
     assert result.agent.actor_target.body[1].running_mean.abs().sum() > 0, "target batch-norm statistics follow the online network"
+
+
+def test_the_reference_exercise_solutions_drive_the_agent_exactly_like_the_library():
+    """Lesson 05 trains with the student's losses; with the reference answers the curve is the library's."""
+    from dh2_lite.course import agent_losses
+    from dh2_lite.scripted_experts import record_episodes
+
+    demos = record_episodes("FetchReach-v4", 3, seed=0, progress=False)
+    library = train("FetchReach-v4", "dh2", preset("smoke"), None, steps=400, demos=demos, progress=False)
+    student = train("FetchReach-v4", "dh2", preset("smoke"), None, steps=400, demos=demos, progress=False, losses=agent_losses("solutions"))
+    assert smoke_history(student.history) == smoke_history(library.history)
