@@ -271,11 +271,14 @@ def train(
         out_dir.mkdir(parents=True, exist_ok=True)
     bar = _progress_bar(progress, seconds, steps, run.env_steps, run.wall_seconds_before)
     last_save = time.perf_counter()
-    while (stopped_because := run.stop_reason(seconds, steps, target_success)) is None:
+    stopped_because = run.stop_reason(seconds, steps, target_success)
+    while stopped_because is None:
         row = run.run_epoch()
+        # Decided once per epoch: the same answer both saves the final checkpoint and ends the loop.
+        stopped_because = run.stop_reason(seconds, steps, target_success)
         if out_dir is not None:
             _write_metrics(out_dir, run.history)
-            if run.stop_reason(seconds, steps, target_success) or time.perf_counter() - last_save > CHECKPOINT_SECONDS:
+            if stopped_because is not None or time.perf_counter() - last_save > CHECKPOINT_SECONDS:
                 run.save()
                 last_save = time.perf_counter()
         _advance_bar(bar, row, seconds, steps)
