@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from dh2_lite import losses as default_losses
+from dh2_lite.checkpoint import arrays_to_tensors, tensors_to_arrays
 from dh2_lite.config import TrainConfig
 from dh2_lite.envs import EnvDimensions
 from dh2_lite.networks import Actor, Critic
@@ -163,22 +164,14 @@ class DDPGAgent:
             "critic_target": self.critic_target.state_dict(),
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
-            "observation_normalizer": _to_tensors(self.observation_normalizer.state_dict()),
-            "goal_normalizer": _to_tensors(self.goal_normalizer.state_dict()),
+            "observation_normalizer": arrays_to_tensors(self.observation_normalizer.state_dict()),
+            "goal_normalizer": arrays_to_tensors(self.goal_normalizer.state_dict()),
             "updates": self.updates,
         }
 
     def load_state_dict(self, state: dict) -> None:
         for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer"):
             getattr(self, name).load_state_dict(state[name])
-        self.observation_normalizer.load_state_dict(_to_numpy(state["observation_normalizer"]))
-        self.goal_normalizer.load_state_dict(_to_numpy(state["goal_normalizer"]))
+        self.observation_normalizer.load_state_dict(tensors_to_arrays(state["observation_normalizer"]))
+        self.goal_normalizer.load_state_dict(tensors_to_arrays(state["goal_normalizer"]))
         self.updates = int(state["updates"])
-
-
-def _to_tensors(state: dict) -> dict:
-    return {key: torch.as_tensor(value) if isinstance(value, np.ndarray) else value for key, value in state.items()}
-
-
-def _to_numpy(state: dict) -> dict:
-    return {key: value.numpy() if isinstance(value, torch.Tensor) else value for key, value in state.items()}

@@ -19,6 +19,7 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from dh2_lite.errors import UserError
@@ -41,6 +42,16 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         if os.path.exists(temporary):
             os.unlink(temporary)
         raise
+
+
+def arrays_to_tensors(state: dict) -> dict:
+    """NumPy values of a flat state dict as tensors, which ``torch.load(weights_only=True)`` reads back."""
+    return {key: torch.from_numpy(value) if isinstance(value, np.ndarray) else value for key, value in state.items()}
+
+
+def tensors_to_arrays(state: dict) -> dict:
+    """The inverse of ``arrays_to_tensors``."""
+    return {key: value.numpy() if isinstance(value, torch.Tensor) else value for key, value in state.items()}
 
 
 def save_torch(obj: dict, path: Path) -> None:

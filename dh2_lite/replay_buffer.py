@@ -73,12 +73,6 @@ class EpisodeReplayBuffer:
         filled = {key: value[: self.num_episodes].copy() for key, value in self.storage.items()}
         return {**filled, "next_slot": self.next_slot, "episodes_added": self.episodes_added}
 
-    def state_dict_tensors(self) -> dict:
-        """``state_dict`` with arrays as tensors, the form ``torch.load(weights_only=True)`` reads back."""
-        import torch
-
-        return {key: torch.from_numpy(value) if isinstance(value, np.ndarray) else value for key, value in self.state_dict().items()}
-
     def load_state_dict(self, state: dict) -> None:
         count = len(state["action"])
         if count > self.capacity_episodes:

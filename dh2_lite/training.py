@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from dh2_lite.agent import DDPGAgent
-from dh2_lite.checkpoint import atomic_write_bytes, load_checkpoint, load_torch, save_checkpoint, save_torch
+from dh2_lite.checkpoint import arrays_to_tensors, atomic_write_bytes, load_checkpoint, load_torch, save_checkpoint, save_torch, tensors_to_arrays
 from dh2_lite.config import ALGORITHMS, TrainConfig
 from dh2_lite.demo_buffer import DemoBuffer, mix_batches
 from dh2_lite.envs import EnvDimensions, env_dimensions, make_task_env
@@ -220,7 +220,7 @@ class TrainingRun:
 
     def save(self) -> None:
         """Write the replay buffer, then the checkpoint that refers to it, each atomically."""
-        save_torch(self.buffer.state_dict_tensors(), self.out_dir / "replay_buffer.pt")
+        save_torch(arrays_to_tensors(self.buffer.state_dict()), self.out_dir / "replay_buffer.pt")
         save_checkpoint(self.out_dir / "checkpoint.pt", {**self.agent.state_dict(), "torch_rng": torch.get_rng_state()}, self.metadata())
 
     def _restore(self, agent_state: dict, metadata: dict) -> None:
@@ -229,8 +229,7 @@ class TrainingRun:
         self.rng.bit_generator.state = metadata["numpy_rng"]
         self.history = metadata["history"]
         self.env_steps, self.episodes, self.wall_seconds_before = metadata["env_steps"], metadata["episodes"], metadata["wall_seconds"]
-        buffer_state = load_torch(self.out_dir / "replay_buffer.pt", what="replay buffer")
-        self.buffer.load_state_dict({key: value.numpy() if isinstance(value, torch.Tensor) else value for key, value in buffer_state.items()})
+        self.buffer.load_state_dict(tensors_to_arrays(load_torch(self.out_dir / "replay_buffer.pt", what="replay buffer")))
 
 
 def train(
