@@ -1,7 +1,7 @@
 """Environment steps per second while collecting, against the bare environment.
 
 * bare: ``env.step`` with random actions through gymnasium, nothing else;
-* collecting: ``training.collect_episodes`` (actor forward pass on the batch
+* collecting: ``rollouts.collect_episodes`` (actor forward pass on the batch
   of environments, exploration noise, storing arrays).
 
 Run: ``python bench/bench_collection.py [--env FetchPush-v4] [--episodes 40]``.
@@ -17,7 +17,8 @@ import torch
 from dh2_lite.agent import DDPGAgent
 from dh2_lite.config import preset
 from dh2_lite.envs import env_dimensions, make_env
-from dh2_lite.training import collect_episodes
+from dh2_lite.exploration import explore
+from dh2_lite.rollouts import collect_episodes
 
 
 def bare_steps_per_second(env_id: str, steps: int) -> float:
@@ -38,7 +39,8 @@ def collecting_steps_per_second(env_id: str, episodes: int) -> float:
     rng = np.random.default_rng(0)
     steps, start = 0, time.perf_counter()
     for cycle in range(episodes // len(envs)):
-        episodes_, _ = collect_episodes(envs, agent, [cycle * 10 + i for i in range(len(envs))], 0.2, 0.3, rng)
+        behaviour = lambda observation, goal: explore(agent.policy_action(observation, goal), 0.2, 0.3, rng)
+        episodes_, _ = collect_episodes(envs, behaviour, [cycle * 10 + i for i in range(len(envs))])
         steps += episodes_["action"].shape[0] * episodes_["action"].shape[1]
     return steps / (time.perf_counter() - start)
 

@@ -2,7 +2,7 @@
 
 The small library behind the dh2-course notebooks. Read it top to bottom in
 this order: ``toy_envs`` and ``envs`` (the tasks), ``normalizer``,
-``networks``, ``replay_buffer`` and ``her`` (where transitions come from),
+``networks``, ``replay_buffer`` and ``her`` (where transitions come from), ``rollouts``,
 ``demo_buffer``, ``losses`` (the math), ``exploration``, ``config``,
 ``agent`` (one update), ``training`` (the loop), ``checkpoint``.
 

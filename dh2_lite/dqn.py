@@ -24,6 +24,7 @@ from dh2_lite import losses
 from dh2_lite.her import HerSampler
 from dh2_lite.networks import mlp
 from dh2_lite.replay_buffer import EpisodeReplayBuffer
+from dh2_lite.rollouts import collect_episodes
 from dh2_lite.toy_envs import BitFlippingEnv
 
 
@@ -63,28 +64,19 @@ def greedy_bits(q_network: torch.nn.Module, observation: np.ndarray, goal: np.nd
 
 
 def run_episodes(envs: list[BitFlippingEnv], q_network, epsilon: float, rng: np.random.Generator):
-    """One episode in each env, side by side (one network call per step for all of them).
+    """One ε-greedy episode in each env, side by side; see ``rollouts.collect_episodes``.
 
-    Returns:
-        episodes: (N, n + 1, n) ``observation``/``achieved_goal``/``desired_goal``
-            and (N, n, 1) ``action`` (the flipped bit's index), the buffer's layout.
-        success: (N,) 1.0 where the last state matched the goal.
+    The stored ``action`` is (N, n, 1): the index of the flipped bit.
     """
-    first = [env.reset(seed=int(rng.integers(2**31 - 1)))[0] for env in envs]
-    trace = {key: [np.stack([o[key] for o in first])] for key in ("observation", "achieved_goal", "desired_goal")}
-    actions, success = [], np.zeros(len(envs))
-    for _ in range(envs[0].n_bits):
-        action = greedy_bits(q_network, trace["observation"][-1], trace["desired_goal"][-1])
+    seeds = [int(rng.integers(2**31 - 1)) for _ in envs]
+
+    def epsilon_greedy(observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        action = greedy_bits(q_network, observation, goal)
         explore = rng.random(len(envs)) < epsilon
         action[explore] = rng.integers(envs[0].n_bits, size=int(explore.sum()))
-        steps = [env.step(int(a)) for env, a in zip(envs, action)]
-        for key in trace:
-            trace[key].append(np.stack([step[0][key] for step in steps]))
-        actions.append(action)
-        success = np.array([step[4]["is_success"] for step in steps])
-    episodes = {key: np.stack(values, axis=1).astype(np.float32) for key, values in trace.items()}
-    episodes["action"] = np.stack(actions, axis=1)[..., None].astype(np.float32)
-    return episodes, success
+        return action
+
+    return collect_episodes(envs, epsilon_greedy, seeds)
 
 
 def train_bit_flipping(n_bits: int, use_her: bool = True, seconds: float = 30.0, target_success: float = 1.0, seed: int = 0, config: DQNConfig = DQNConfig()) -> list[dict]:

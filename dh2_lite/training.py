@@ -31,6 +31,7 @@ from dh2_lite.evaluation import evaluate
 from dh2_lite.exploration import explore, linear_epsilon
 from dh2_lite.her import HerSampler
 from dh2_lite.replay_buffer import EpisodeReplayBuffer
+from dh2_lite.rollouts import collect_episodes
 
 CHECKPOINT_SECONDS = 60.0
 """The replay buffer can be tens of MB, so full checkpoints are written at most this often (and at the end)."""
@@ -42,31 +43,6 @@ EVAL_SEED = 1_000_000
 def default_device() -> str:
     """CUDA when present, the CPU otherwise."""
     return "cuda" if torch.cuda.is_available() else "cpu"
-
-
-def collect_episodes(envs: list, agent: DDPGAgent, seeds: list[int], noise_std: float, random_eps: float, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Run one exploring episode in each env, side by side.
-
-    Returns:
-        episodes: ``observation``/``achieved_goal``/``desired_goal`` (N, T + 1, dim)
-            and ``action`` (N, T, A), float32, the layout the buffers store.
-        success: (N,) the env's ``is_success`` at the last step.
-    """
-    horizon = env_dimensions(envs[0]).horizon
-    first = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds)]
-    trajectory = {key: [np.stack([o[key] for o in first])] for key in ("observation", "achieved_goal", "desired_goal")}
-    actions, success = [], np.zeros(len(envs))
-    for _ in range(horizon):
-        current = {key: values[-1] for key, values in trajectory.items()}
-        action = explore(agent.policy_action(current["observation"], current["desired_goal"]), noise_std, random_eps, rng)
-        steps = [env.step(a) for env, a in zip(envs, action)]
-        for key in trajectory:
-            trajectory[key].append(np.stack([step[0][key] for step in steps]))
-        actions.append(action)
-        success = np.array([float(step[4].get("is_success", 0.0)) for step in steps])
-    episodes = {key: np.stack(values, axis=1).astype(np.float32) for key, values in trajectory.items()}
-    episodes["action"] = np.stack(actions, axis=1)
-    return episodes, success
 
 
 @dataclass
@@ -178,7 +154,10 @@ class TrainingRun:
         config = self.config
         self.epsilon = linear_epsilon(self.env_steps, config.random_eps_start, config.random_eps_end, config.random_eps_decay_steps)
         seeds = [int(s) for s in self.rng.integers(0, 2**31 - 1, size=len(self.envs))]
-        episodes, success = collect_episodes(self.envs, self.agent, seeds, config.noise_std, self.epsilon, self.rng)
+        def behaviour(observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+            return explore(self.agent.policy_action(observation, goal), config.noise_std, self.epsilon, self.rng)
+
+        episodes, success = collect_episodes(self.envs, behaviour, seeds)
         self.buffer.add_episodes(episodes)
         self.agent.update_normalizers(episodes)
         self.env_steps += len(self.envs) * self.dimensions.horizon
