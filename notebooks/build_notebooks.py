@@ -710,7 +710,7 @@ def cell(value):
 
 rows = ["| task | paper: DH² | paper: DDPG + HER | ours: DH² | ours: DDPG + HER |", "|---|---|---|---|---|"]
 for env_id, paper in PAPER_TABLE_1.items():
-    ours = measured.get(env_id) or measured.get(env_id.split("-")[0]) or {}
+    ours = measured.get(env_id, {})
     rows.append(f"| {env_id} | {cell(paper['dh2'])} | {cell(paper['ddpg_her'])} | {cell(ours.get('dh2'))} | {cell(ours.get('ddpg_her'))} |")
 display(Markdown("\\n".join(rows)))
 '''),
@@ -721,7 +721,7 @@ x = np.arange(len(tasks))
 fig, ax = plt.subplots(figsize=(9, 3.5))
 series = [("paper DH²", [PAPER_TABLE_1[t]["dh2"] for t in tasks]), ("paper DDPG + HER", [PAPER_TABLE_1[t]["ddpg_her"] for t in tasks])]
 if measured:
-    lookup = lambda t, algo: (measured.get(t) or measured.get(t.split("-")[0]) or {}).get(algo, np.nan)
+    lookup = lambda t, algo: measured.get(t, {}).get(algo, np.nan)
     series += [("ours DH²", [lookup(t, "dh2") for t in tasks]), ("ours DDPG + HER", [lookup(t, "ddpg_her") for t in tasks])]
 for i, (label, values) in enumerate(series):
     ax.bar(x + (i - (len(series) - 1) / 2) * width, values, width, label=label)
