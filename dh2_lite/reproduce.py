@@ -43,14 +43,14 @@ from dh2_lite.json_output import to_json
 from dh2_lite.results import PAPER_TABLE_1, current_commit
 
 DEFAULT_BUDGETS_S: dict[str, float] = {
-    "FetchReach-v4": 120.0,
-    "FetchPush-v4": 840.0,
-    "FetchPickAndPlace-v4": 600.0,
-    "FetchSlide-v4": 840.0,
+    "FetchReach-v4": 90.0,
+    "FetchPush-v4": 600.0,
+    "FetchPickAndPlace-v4": 480.0,
+    "FetchSlide-v4": 600.0,
 }
-"""Seconds per run, per task. With 3 seeds × (ddpg_her, dh2) of ``fast`` on all four tasks and of
-``paper`` on Reach and Push, two runs at a time, the table takes about 2.8 h of training plus about
-10 min of testing (36 cells): ``planned_seconds`` computes it."""
+"""Seconds per run, per task. With 3 seeds × (ddpg_her, dh2) of ``fast`` on all four tasks and
+3 seeds of ``dh2`` with the ``paper`` preset on Reach and Push, two runs at a time, the table
+takes about 1.9 h (30 cells, testing included): ``planned_seconds`` computes it."""
 
 DEFAULT_PRESETS_FOR: dict[str, tuple[str, ...]] = {
     "FetchReach-v4": ("fast", "paper"),
@@ -59,6 +59,10 @@ DEFAULT_PRESETS_FOR: dict[str, tuple[str, ...]] = {
     "FetchSlide-v4": ("fast",),
 }
 """The paper's own preset runs beside ``fast`` on Reach and Push."""
+
+DEFAULT_ALGOS_FOR_PRESET: dict[str, tuple[str, ...]] = {"paper": ("dh2",)}
+"""With the default presets, ``paper`` trains only ``dh2``: it is there to measure the system
+the paper describes, and ``fast`` already gives each task its ``ddpg_her`` baseline."""
 
 DEMONSTRATIONS = 100
 """Scripted demonstrations recorded once per task for ``dh2``."""
@@ -85,12 +89,17 @@ class Cell:
 def plan(
     tasks: list[str], algos: list[str], presets: list[str] | None, seeds: list[int], budgets: dict[str, float]
 ) -> list[Cell]:
-    """The cells, slowest task first so the two slots stay busy; ``presets=None`` uses the defaults."""
+    """The cells, slowest task first so the two slots stay busy.
+
+    ``presets=None`` uses the defaults: ``DEFAULT_PRESETS_FOR`` each task, and for each preset
+    the ``algos`` that ``DEFAULT_ALGOS_FOR_PRESET`` allows. Named presets train every algorithm.
+    """
     cells = [
         Cell(env_id, algo, name, seed, budgets[env_id])
         for env_id in tasks
         for name in (presets or DEFAULT_PRESETS_FOR.get(env_id, ("fast",)))
         for algo in algos
+        if presets or algo in DEFAULT_ALGOS_FOR_PRESET.get(name, (algo,))
         for seed in seeds
     ]
     return sorted(cells, key=lambda cell: -cell.budget_s)

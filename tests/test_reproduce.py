@@ -14,7 +14,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_the_default_table_fits_three_hours_on_two_cores():
     cells = plan(list(DEFAULT_BUDGETS_S), ["ddpg_her", "dh2"], None, [0, 1, 2], DEFAULT_BUDGETS_S)
-    assert len(cells) == 36  # 4 tasks x 2 algorithms x 3 seeds with fast, + Reach and Push with paper
+    # 4 tasks x 2 algorithms x 3 seeds with fast, + 3 seeds of dh2 with paper on Reach and Push
+    assert len(cells) == 30
+    assert {(cell.env_id, cell.algo) for cell in cells if cell.preset == "paper"} == {
+        ("FetchReach-v4", "dh2"),
+        ("FetchPush-v4", "dh2"),
+    }
     assert {cell.budget_s for cell in cells if cell.env_id == "FetchPush-v4"} == {
         DEFAULT_BUDGETS_S["FetchPush-v4"]
     }
