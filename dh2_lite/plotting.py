@@ -123,3 +123,63 @@ def plot_mean_with_band(
         ax.set_title(title)
     ax.figure.tight_layout()
     return ax.figure
+
+
+ALGORITHM_COLOURS = {"ddpg_her": "C1", "dh2": "C0"}
+"""One colour per algorithm in every final-success plot, so the paper's line matches its runs."""
+
+
+def plot_final_success(
+    cells: Sequence, paper: dict[str, float] | None = None, ax=None, title: str | None = None
+):
+    """One column per cell: every seed's final success a dot, the mean a bar, ± one std a line.
+
+    With three seeds a box plot or a confidence interval says little; every
+    seed drawn shows the spread as it is. The paper's values (its Table 1, one
+    per algorithm) are dashed lines in the algorithm's colour.
+
+    Args:
+        cells: ``dh2_lite.results.SeedRuns``, in the order to draw them (e.g. one
+            task's ``ddpg_her`` and ``dh2`` under one budget).
+        paper: algorithm → the paper's success rate, or None.
+
+    Returns:
+        The matplotlib Figure.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(1.6 + 1.3 * max(1, len(cells)), 3.5))
+    for column, cell in enumerate(cells):
+        colour = ALGORITHM_COLOURS.get(cell.algo, "C2")
+        ax.bar(
+            column,
+            cell.mean,
+            width=0.6,
+            color=colour,
+            alpha=0.25,
+            hatch="//" if cell.preset == "paper" else None,
+        )
+        ax.errorbar(column, cell.mean, yerr=cell.std, color=colour, capsize=5, lw=1.5)
+        offsets = np.linspace(-0.15, 0.15, len(cell.success_rates)) if len(cell.success_rates) > 1 else [0.0]
+        ax.scatter(column + np.asarray(offsets), cell.success_rates, color=colour, s=20, zorder=3)
+    for algo, value in (paper or {}).items():
+        colour = ALGORITHM_COLOURS.get(algo, "C2")
+        ax.axhline(value, color=colour, ls="--", lw=1, label=f"paper {algo}: {value:.2f}")
+    ax.set_xticks(
+        range(len(cells)),
+        [f"{cell.algo}\n{cell.preset}, {cell.budget_seconds:.0f} s" for cell in cells],
+        fontsize=8,
+    )
+    if not cells:
+        ax.text(0.5, 0.5, "no measured runs", transform=ax.transAxes, ha="center", va="center")
+    ax.set_xlim(-0.6, max(1, len(cells)) - 0.4)
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_ylabel("success on fresh episodes\n(dots: seeds; bar: mean ± std)")
+    ax.grid(alpha=0.3, axis="y")
+    if paper:
+        ax.legend(fontsize=7)
+    if title:
+        ax.set_title(title)
+    ax.figure.tight_layout()
+    return ax.figure

@@ -1,15 +1,24 @@
-"""Measured results beside the paper's: what notebook 06 shows and the benchmarks record.
+"""Measured results beside the paper's: what notebooks 05 and 06 show and the benchmarks record.
 
-``results/results.json`` holds one row per measured run (``record_result``
-appends, never replaces, so every seed's run stays), each with the command
-that produced it and the commit it ran on.
+Two files of ``results/``, both one row per measured run:
+
+* ``table1.json``, written by ``python -m dh2_lite reproduce``: Table 1's cells
+  (task, algorithm, preset) over three seeds, each run under its task's one
+  wall-clock budget and tested on 100 fresh episodes. ``read_table1`` groups its
+  rows into ``SeedRuns``, one per cell and budget, with the seeds' mean and spread;
+* ``results.json``, appended by the benchmarks (``record_result``, never
+  replacing, so every seed's run stays), each row with the command that
+  produced it and the commit it ran on.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 from dh2_lite.atomic_files import atomic_write_bytes
@@ -74,3 +83,100 @@ def read_results(path: str | os.PathLike) -> tuple[dict[str, dict[str, float]], 
     }
     count = sum(len(values) for by_algo in runs.values() for values in by_algo.values())
     return measured, f"measured numbers read from {path} (mean over each cell's runs; {count} runs in all)"
+
+
+REPRODUCE_COMMAND = "python -m dh2_lite reproduce"
+"""What writes ``results/table1.json`` (about 2 h on two cores; resumable)."""
+
+
+@dataclass(frozen=True)
+class SeedRuns:
+    """One cell of Table 1 under one budget: a task, an algorithm and a preset, over its seeds.
+
+    The budget is part of the cell because success after 90 s and after 10
+    minutes are different quantities: averaging them would hide both.
+    ``success_rates[i]`` is seed ``seeds[i]``'s success on fresh test episodes.
+    """
+
+    env_id: str
+    algo: str
+    preset: str
+    budget_seconds: float
+    seeds: tuple[int, ...]
+    success_rates: tuple[float, ...]
+
+    @property
+    def mean(self) -> float:
+        """The mean success over the seeds."""
+        return sum(self.success_rates) / len(self.success_rates)
+
+    @property
+    def std(self) -> float:
+        """The seeds' population standard deviation (``numpy.std``, as ``table1.md`` writes it).
+
+        With three seeds this is a rough measure of spread, not an error bar to trust:
+        show every seed's value beside it.
+        """
+        mean = self.mean
+        return math.sqrt(sum((value - mean) ** 2 for value in self.success_rates) / len(self.success_rates))
+
+    def summary(self) -> str:
+        """``"0.74 ± 0.05 (3 seeds)"``."""
+        seeds = f"{len(self.seeds)} seed{'' if len(self.seeds) == 1 else 's'}"
+        return f"{self.mean:.2f} ± {self.std:.2f} ({seeds})"
+
+
+def group_over_seeds(rows: Iterable[dict]) -> list[SeedRuns]:
+    """``table1.json`` rows grouped by (env_id, algo, preset, budget_seconds), each group's seeds in order.
+
+    Groups come sorted by task (in Table 1's order), budget, preset and
+    algorithm, so a task's ``ddpg_her`` and ``dh2`` under one budget stand side by side.
+    """
+    tasks = list(PAPER_TABLE_1)
+    groups: dict[tuple[str, str, str, float], list[tuple[int, float]]] = {}
+    for row in rows:
+        key = (str(row["env_id"]), str(row["algo"]), str(row["preset"]), float(row["budget_seconds"]))
+        groups.setdefault(key, []).append((int(row["seed"]), float(row["success_rate"])))
+    cells = []
+    for (env_id, algo, preset, budget), runs in groups.items():
+        runs.sort()
+        cells.append(
+            SeedRuns(
+                env_id,
+                algo,
+                preset,
+                budget,
+                tuple(seed for seed, _ in runs),
+                tuple(success for _, success in runs),
+            )
+        )
+
+    def order(cell: SeedRuns) -> tuple:
+        task = tasks.index(cell.env_id) if cell.env_id in tasks else len(tasks)
+        return task, cell.env_id, cell.budget_seconds, cell.preset, cell.algo
+
+    return sorted(cells, key=order)
+
+
+def read_table1(path: str | os.PathLike) -> tuple[list[SeedRuns], str]:
+    """The cells of ``table1.json`` over their seeds (``group_over_seeds``), and a one-line note.
+
+    Read defensively, like ``read_results``: a missing, empty or
+    malformed file gives ``([], note)``, the note saying what is wrong and the
+    command that makes the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return [], f"{path} does not exist yet: make it with  {REPRODUCE_COMMAND}  (about 2 h on two cores)"
+    try:
+        rows = json.loads(path.read_text())["runs"]
+        cells = group_over_seeds(rows)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        reason = f"{type(error).__name__}: {error}"
+        return [], f"{path} could not be read ({reason}); remake it with  {REPRODUCE_COMMAND}"
+    if not cells:
+        return [], f"{path} holds no runs yet: {REPRODUCE_COMMAND}  writes one row per finished run"
+    return (
+        cells,
+        f"read {len(rows)} runs from {path}, in {len(cells)} cells (task, algorithm, preset, budget)",
+    )
