@@ -33,14 +33,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.envs import FETCH_ENV_IDS
 from dh2_lite.errors import UserError
 from dh2_lite.input_checks import check_at_least, check_positive, check_seed
 from dh2_lite.json_output import to_json
-from dh2_lite.results import PAPER_TABLE_1, current_commit
+from dh2_lite.results import PAPER_TABLE_1, current_commit, group_over_seeds
 
 DEFAULT_BUDGETS_S: dict[str, float] = {
     "FetchReach-v4": 90.0,
@@ -273,7 +271,12 @@ def _duration(seconds: float) -> str:
 
 
 def table_markdown(rows: list[dict], command: str) -> str:
-    """``table1.md``: the paper beside our measurements, mean ± std over seeds, and each seed."""
+    """``table1.md``: the paper beside our measurements, mean ± std over seeds, and each seed.
+
+    One line per cell of ``results.group_over_seeds``, the grouping notebooks 05 and 06
+    read too: runs of a task under another budget get their own line, never a share of
+    one mean.
+    """
     lines = [
         "# Table 1, measured",
         "",
@@ -283,17 +286,12 @@ def table_markdown(rows: list[dict], command: str) -> str:
         "| task | budget | algorithm | preset | paper | ours, mean ± std | seeds | per seed |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    groups: dict[tuple, list[dict]] = {}
-    for row in rows:
-        groups.setdefault((row["env_id"], row["algo"], row["preset"]), []).append(row)
-    for (env_id, algo, preset), group in sorted(groups.items()):
-        values = np.array([row["success_rate"] for row in sorted(group, key=lambda r: r["seed"])])
-        budget = sorted({row["budget_seconds"] for row in group})
-        paper = PAPER_TABLE_1.get(env_id, {}).get(algo)
+    for cell in group_over_seeds(rows):  # one line per task, algorithm, preset and budget
+        paper = PAPER_TABLE_1.get(cell.env_id, {}).get(cell.algo)
         lines.append(
-            f"| {env_id} | {', '.join(map(_duration, budget))} | `{algo}` | `{preset}` | "
-            f"{'' if paper is None else f'{paper:.2f}'} | {values.mean():.2f} ± {values.std():.2f} | "
-            f"{len(values)} | {', '.join(f'{v:.2f}' for v in values)} |"
+            f"| {cell.env_id} | {_duration(cell.budget_seconds)} | `{cell.algo}` | `{cell.preset}` | "
+            f"{'' if paper is None else f'{paper:.2f}'} | {cell.mean:.2f} ± {cell.std:.2f} | "
+            f"{len(cell.seeds)} | {', '.join(f'{v:.2f}' for v in cell.success_rates)} |"
         )
     machines = sorted({row["machine"] for row in rows})
     episodes = sorted({row["episodes"] for row in rows})

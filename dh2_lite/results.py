@@ -176,7 +176,5 @@ def read_table1(path: str | os.PathLike) -> tuple[list[SeedRuns], str]:
         return [], f"{path} could not be read ({reason}); remake it with  {REPRODUCE_COMMAND}"
     if not cells:
         return [], f"{path} holds no runs yet: {REPRODUCE_COMMAND}  writes one row per finished run"
-    return (
-        cells,
-        f"read {len(rows)} runs from {path}, in {len(cells)} cells (task, algorithm, preset, budget)",
-    )
+    groups = f"{len(cells)} cell{'' if len(cells) == 1 else 's'}"
+    return cells, f"read {len(rows)} runs from {path}, in {groups} (task, algorithm, preset, budget)"

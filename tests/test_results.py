@@ -126,3 +126,13 @@ def test_the_figure_of_a_task_without_runs_still_shows_the_paper():
     ax = figure.axes[0]
     assert [line.get_ydata()[0] for line in ax.lines] == [0.72]
     assert any(text.get_text() == "no measured runs" for text in ax.texts)
+
+
+def test_table1_md_gives_each_budget_its_own_line_with_the_same_numbers_as_the_notebooks():
+    from dh2_lite.reproduce import table_markdown
+
+    rows = [row(seed=seed, success=value) for seed, value in enumerate((0.5, 0.7, 0.9))]
+    rows += [row(seed=0, budget=30.0, success=0.0)]
+    lines = table_markdown(rows, "python -m dh2_lite reproduce").splitlines()
+    assert "| FetchPush-v4 | 30 s | `dh2` | `fast` | 0.99 | 0.00 ± 0.00 | 1 | 0.00 |" in lines
+    assert "| FetchPush-v4 | 10 min | `dh2` | `fast` | 0.99 | 0.70 ± 0.16 | 3 | 0.50, 0.70, 0.90 |" in lines
