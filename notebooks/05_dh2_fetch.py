@@ -16,9 +16,18 @@
 # # 05 · DH² on the Fetch tasks
 #
 # All three pieces together: DDPG (lesson 02), HER (03) and the demonstration
-# buffer with behaviour cloning and the Q-filter (04). This notebook trains DH²
-# and its baseline on one Fetch task, measures them the way the paper does (success
-# rate of the deterministic policy on fixed test episodes), and shows the result.
+# buffer with behaviour cloning and the Q-filter (04). This notebook compares DH²
+# with its baseline, DDPG + HER, on the Fetch tasks, measured the way the paper does
+# (success rate of the deterministic policy on fresh test episodes), and shows the
+# learnt policies at work.
+#
+# It runs in one of two modes, set by `TRAIN` in the parameters cell below:
+#
+# * **`TRAIN = False`, for class** (the default): nothing is trained. The comparison is
+#   read from the course's Table 1 (`results/table1.json`: three seeds per method, one
+#   budget per task), and the policies that ship in `pretrained/` play on all four tasks;
+# * **`TRAIN = True`, for homework**: DH² and its baseline also train live on one task,
+#   driven by *your* exercise functions, and the agent you trained plays too.
 #
 # **Settings.** `preset("paper")` takes what the paper's §5.3–5.4 specify (4 × 512
 # layers with batch norm, batch 32, τ = 0.001, γ = 0.99, actor lr 1e-4, critic lr 1e-3,
@@ -40,15 +49,20 @@
 # The same runs, longer, come from the command line:
 # `python -m dh2_lite train --env FetchPush-v4 --algo dh2 --demos demos.npz --seconds 3600`.
 #
-# **Time:** about 8½ minutes in full mode on a 2-core laptop (measured: 507 s with
-# `python bench/run_notebooks_full.py 05`, on a 2-core machine shared with other work);
-# under a minute in smoke mode.
+# **Time:** in full mode on a 2-core laptop, with `TRAIN = False` about half a minute
+# (measured: 27 s with `python bench/run_notebooks_full.py 05`, on a 2-core machine whose
+# cores were both busy with a training run); with `TRAIN = True` about 8½ minutes (the
+# earlier measurement, from before this lesson had a class mode: 507 s, on a 2-core
+# machine shared with other work). Under a minute in smoke mode.
 
 # %% tags=["parameters"]
 import os
 
 # Smoke mode shrinks every budget so the notebook runs in seconds (CI sets DH2_SMOKE=1).
 SMOKE = os.environ.get("DH2_SMOKE", "0") == "1"
+# False for class: watch the shipped policies and read the shipped Table 1 (under a minute).
+# True for homework: train DH² and its baseline live with your own functions (about 8 minutes).
+TRAIN = False
 
 # %%
 # %matplotlib inline
@@ -57,8 +71,20 @@ import matplotlib.pyplot as plt
 import dh2_lite  # first: picks MuJoCo's OpenGL backend before anything imports mujoco  # noqa: F401
 from dh2_lite.implementation import repo_root
 
+# Smoke mode trains too, for a few seconds, so the tests run the homework path as well.
+TRAIN_HERE = TRAIN or SMOKE
+if TRAIN:
+    plan = "TRAIN = True: trains live"
+elif SMOKE:
+    plan = "TRAIN = False, but smoke mode trains for a few seconds"
+else:
+    plan = "TRAIN = False: shipped results and policies only"
 print(
-    "smoke mode" if SMOKE else "full mode", "| DH2_IMPL =", os.environ.get("DH2_IMPL", "exercises (default)")
+    "smoke mode" if SMOKE else "full mode",
+    "|",
+    plan,
+    "| DH2_IMPL =",
+    os.environ.get("DH2_IMPL", "exercises (default)"),
 )
 
 # %%
@@ -73,11 +99,21 @@ for field in dataclasses.fields(TrainConfig):
     print(f"{field.name:<24}{str(a):>16}{str(b):>16}" + ("" if a == b else "   *"))
 
 # %% [markdown]
-# ## Train
+# ## The task
 #
-# Change `ENV_ID` to any of the four tasks (FetchReach learns in minutes; Push,
-# PickAndPlace and Slide need much longer than a notebook cell: use the command line
-# and load the checkpoint below).
+# Change `ENV_ID` to any of the four tasks: the comparison below, the baseline's video
+# and (with `TRAIN = True`) the live runs follow it. FetchReach learns in a minute or two;
+# Push, PickAndPlace and Slide need much longer than a notebook cell, which is why the
+# course ships their results and policies.
+
+# %%
+ENV_ID = "FetchPush-v4"
+
+# %% [markdown]
+# ## Train (homework: `TRAIN = True`)
+#
+# Both methods, one seed each, four minutes each. Your exercises drive both runs, so this
+# is *your* DH² learning. With `TRAIN = False` this cell and the next do nothing.
 
 # %%
 from dh2_lite.implementation import implementation
@@ -85,54 +121,36 @@ from dh2_lite.plotting import plot_learning_curves
 from dh2_lite.recording import record_episodes
 from dh2_lite.training import train
 
-ENV_ID = "FetchPush-v4"
-config = preset("smoke" if SMOKE else "fast")
-budget = dict(steps=200) if SMOKE else dict(seconds=240)
-demos = record_episodes(
-    ENV_ID, episodes=4 if SMOKE else 100, seed=0, noise=0.05, only_successful=True, progress=True
-)
-# Your exercises drive both runs: TD target, losses, Q-filter and soft update (2 and 4),
-# HER's relabelling (3) and the demonstration mix (4.1).
-yours = implementation().training_functions
 results = {}
-for algo in ("ddpg_her", "dh2"):
-    print(f"{algo}, seed 0:")
-    results[algo] = train(
-        ENV_ID,
-        algo,
-        config,
-        seed=0,
-        demos=demos if algo == "dh2" else None,
-        progress=True,
-        functions=yours,
-        **budget,
+if TRAIN_HERE:
+    config = preset("smoke" if SMOKE else "fast")
+    budget = dict(steps=200) if SMOKE else dict(seconds=240)
+    demos = record_episodes(
+        ENV_ID, episodes=4 if SMOKE else 100, seed=0, noise=0.05, only_successful=True, progress=True
     )
-plot_learning_curves(
-    {f"{algo} (1 seed)": result.history for algo, result in results.items()}, x="wall_seconds", title=ENV_ID
-)
-plt.show()
-
-# %% [markdown]
-# One live seed per method is an anecdote, and three seeds of each would take 24 minutes
-# here. The course's shipped results (`results/results.json`, written by
-# `bench/bench_time_to_success.py --record`) hold every measured run of this task, one row
-# per seed and budget. Compare them across seeds only at the same budget. (The Table-1
-# work, `results/table1.json`, is to add three seeds per cell under one budget; lesson 06
-# shows the table.)
-
-# %%
-import json
-
-shipped = repo_root() / "results" / "results.json"
-rows = json.loads(shipped.read_text()).get("results", []) if shipped.is_file() else []
-rows = [row for row in rows if row.get("env_id") == ENV_ID]
-print(f"{'algo':>9} {'seed':>5} {'minutes':>8} {'success on 100 fresh episodes':>30}")
-for row in sorted(rows, key=lambda row: (row.get("algo", ""), row.get("seed", 0))):
-    minutes = row.get("wall_seconds", float("nan")) / 60
-    success = row.get("success_over_100_fresh_episodes", row.get("success_rate", float("nan")))
-    print(f"{row.get('algo', '?'):>9} {row.get('seed', '?'):>5} {minutes:8.1f} {success:30.2f}")
-if not rows:
-    print(f"no shipped results for {ENV_ID} in {shipped}")
+    # Your exercises drive both runs: TD target, losses, Q-filter and soft update (2 and 4),
+    # HER's relabelling (3) and the demonstration mix (4.1).
+    yours = implementation().training_functions
+    for algo in ("ddpg_her", "dh2"):
+        print(f"{algo}, seed 0:")
+        results[algo] = train(
+            ENV_ID,
+            algo,
+            config,
+            seed=0,
+            demos=demos if algo == "dh2" else None,
+            progress=True,
+            functions=yours,
+            **budget,
+        )
+    plot_learning_curves(
+        {f"{algo} (1 seed)": result.history for algo, result in results.items()},
+        x="wall_seconds",
+        title=ENV_ID,
+    )
+    plt.show()
+else:
+    print("TRAIN = False: nothing trained here. Set TRAIN = True in the parameters cell to train live.")
 
 # %% [markdown]
 # ## Measure
@@ -144,40 +162,97 @@ if not rows:
 from dh2_lite.envs import make_env
 from dh2_lite.evaluation import evaluate
 
-test_env = make_env(ENV_ID)
-for algo, result in results.items():
-    measured = evaluate(result.agent.act, test_env, episodes=5 if SMOKE else 50, seed=2_000_000)
-    print(f"{algo:>9}: success {measured['success_rate']:.2f}, mean return {measured['mean_return']:.1f}")
-test_env.close()
+trained_success = {}
+if results:
+    test_env = make_env(ENV_ID)
+    for algo, result in results.items():
+        measured = evaluate(result.agent.act, test_env, episodes=5 if SMOKE else 50, seed=2_000_000)
+        trained_success[algo] = measured["success_rate"]
+        print(f"{algo:>9}: success {measured['success_rate']:.2f}, mean return {measured['mean_return']:.1f}")
+    test_env.close()
+else:
+    print("nothing trained here to measure: the shipped Table 1 below is measured for you")
+
+# %% [markdown]
+# ## Across seeds: the course's Table 1
+#
+# One live seed per method is an anecdote, and three seeds of each would take 24 minutes
+# here. `python -m dh2_lite reproduce` ran them for you: every method on every task,
+# three seeds each, all under the task's one wall-clock budget, each run then tested on
+# 100 fresh episodes. It wrote `results/table1.json`, one row per run. Below, for
+# `ENV_ID`: every seed's success (dots), their mean ± std (bar and line), and the paper's
+# numbers (dashed). Compare two methods only under the same budget (the label under each
+# column). With three seeds, look at the dots as much as at the bars: do the two
+# methods' seeds overlap?
+
+# %%
+from dh2_lite.plotting import plot_final_success
+from dh2_lite.results import PAPER_TABLE_1, REPRODUCE_COMMAND, read_table1
+
+TABLE1 = repo_root() / "results" / "table1.json"
+cells, note = read_table1(TABLE1)
+ours = [cell for cell in cells if cell.env_id == ENV_ID]
+if not cells:
+    print(note)
+elif not ours:
+    print(f"no runs of {ENV_ID} in {TABLE1} yet: make them with  {REPRODUCE_COMMAND} --tasks {ENV_ID}")
+else:
+    for cell in ours:
+        seeds = ", ".join(f"{value:.2f}" for value in cell.success_rates)
+        under = f"{cell.algo} ({cell.preset}, {cell.budget_seconds:.0f} s)"
+        print(f"{under:>28}: {cell.summary()}; per seed: {seeds}")
+    paper = PAPER_TABLE_1[ENV_ID]
+    print(f"{'paper':>28}: dh2 {paper['dh2']:.2f}, ddpg_her {paper['ddpg_her']:.2f}")
+    plot_final_success(ours, paper=paper, title=f"{ENV_ID}: final success over seeds")
+    plt.show()
 
 # %% [markdown]
 # ## Watch it
 #
-# The trained DH² agent on a test episode. If a longer run left a checkpoint in `runs/`
-# (from `python -m dh2_lite train ... --out runs/...`), the cell shows that agent instead.
+# The DH² policy that ships for each task (`pretrained/`, trained with the `fast` preset;
+# `python -m dh2_lite show TASK` does the same from a terminal), then the shipped
+# baseline on `ENV_ID`, where one ships. Under each video: its success when it was
+# recorded, on 100 fresh episodes, and just now, on the few episodes you watched. Few
+# episodes make a coarse measurement: with 3 of them, "just now" can only be 0, 0.33,
+# 0.67 or 1.
+
+# %%
+from dh2_lite.envs import FETCH_ENV_IDS
+from dh2_lite.pretrained import shipped_policy
+from dh2_lite.showcase import show_policy
+
+tasks = FETCH_ENV_IDS[:1] if SMOKE else FETCH_ENV_IDS  # smoke mode: one task, one tiny episode
+shown = [(env_id, "dh2") for env_id in tasks] + [(ENV_ID, "ddpg_her")]
+for env_id, algo in shown:
+    policy = shipped_policy(env_id, algo)
+    if not policy.exists():
+        print(f"{algo} on {env_id}: no shipped policy ({policy.name} is not in pretrained/)")
+        continue
+    print(f"{algo} on {env_id} (shipped):")
+    watched = show_policy(env_id, algo, episodes=1 if SMOKE else 3, size=64 if SMOKE else 320)
+    recorded, episodes = watched["recorded_success"], watched["episodes"]
+    print(
+        f"    success when recorded {recorded:.2f} ({watched['recorded_episodes']} episodes), "
+        f"just now {watched['success_now']:.2f} ({episodes} episode{'' if episodes == 1 else 's'})"
+    )
+
+# %% [markdown]
+# With `TRAIN = True`, the DH² agent this notebook trained, on a test episode.
 
 # %%
 from dh2_lite.rendering import render_episode, show_video
-from dh2_lite.trained_policy import load_agent
 
-checkpoints = sorted((repo_root() / "runs").glob(f"**/{ENV_ID}*/**/checkpoint.pt")) + sorted(
-    (repo_root() / "runs").glob("**/checkpoint.pt")
-)
-agent, label = results["dh2"].agent, "this notebook's DH² run"
-for path in checkpoints:
-    try:
-        loaded, metadata = load_agent(path)
-    except Exception as error:  # a checkpoint from another version: say so and skip it
-        print(f"skipping {path}: {error}")
-        continue
-    if metadata.get("env_id") == ENV_ID:
-        agent, label = loaded, f"{metadata.get('algo')} from {path.relative_to(repo_root())}"
-        break
-print("showing", label)
-size = 160 if SMOKE else 320
-video_env = make_env(ENV_ID, render_mode="rgb_array", width=size, height=size)
-show_video(render_episode(video_env, agent.act, seed=2_000_001, max_steps=10 if SMOKE else None), fps=15)
-video_env.close()
+if results:
+    print(f"dh2 on {ENV_ID}, trained here (success {trained_success['dh2']:.2f} on the tests above):")
+    size = 64 if SMOKE else 320
+    video_env = make_env(ENV_ID, render_mode="rgb_array", width=size, height=size)
+    show_video(
+        render_episode(video_env, results["dh2"].agent.act, seed=2_000_001, max_steps=10 if SMOKE else None),
+        fps=15,
+    )
+    video_env.close()
+else:
+    print("TRAIN = False: no agent was trained here")
 
 # %% [markdown]
 # ## What happens if…
@@ -185,5 +260,8 @@ video_env.close()
 # Each question changes one parameter. Guess first, then try it. The answers are in
 # `solutions/lesson_answers.md`.
 #
-# 1. …`ENV_ID = "FetchReach-v4"`?
-# 2. …`budget = dict(seconds=480)`, twice as long, on FetchPush?
+# 1. …`ENV_ID = "FetchReach-v4"`? Watch the table and the baseline's video.
+# 2. …`TRAIN = True` and, in the training cell, `budget = dict(seconds=480)`, twice as
+#    long, on FetchPush?
+# 3. …the `show_policy` call plays `episodes=20`? Look at FetchSlide: how close is "just
+#    now" to "when recorded" with 3 episodes, and with 20?
