@@ -1,0 +1,109 @@
+"""What limits FetchSlide: where a policy's episodes fail, by goal distance and by failure kind.
+
+    python bench/bench_slide_limits.py                      # the shipped dh2 and ddpg_her, and the expert
+    python bench/bench_slide_limits.py --policy runs/x/checkpoint.pt --episodes 200
+
+For each policy it plays ``--episodes`` fresh episodes (seeds 3,000,000 and up, so
+neither training nor the usual tests saw them) and sorts every episode into one kind:
+
+* ``success``: the puck stopped within the 5 cm goal radius;
+* ``untouched``: the puck never moved 2 cm: the policy did not reach it, or missed it;
+* ``short`` / ``long``: the puck stopped short of the goal or slid past it, measured
+  along the line from its start to the goal (more than 5 cm off along it);
+* ``aside``: it went the right distance but too far to one side.
+
+It prints success by initial puck-goal distance (bins of 10 cm) and the share of each
+failure kind, which says which fix would pay most: a policy that leaves most pucks
+``untouched`` needs exploration or demonstrations, one that leaves them ``short`` needs
+a harder push than it has learned (or than the arm can give), ``aside`` needs aim.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from dh2_lite.envs import make_env
+from dh2_lite.rollouts import run_episode
+from dh2_lite.scripted_experts import make_expert
+
+ENV_ID = "FetchSlide-v4"
+SEED = 3_000_000
+GOAL_RADIUS = 0.05
+"""FetchSlide's ``distance_threshold``: success is the puck within 5 cm of the goal."""
+BINS = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7, 1.0)
+"""Edges of the puck-to-goal distance bins, in metres (goals lie 0.3–0.6 m or so away)."""
+
+
+def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
+    """Sort one episode by its puck's path: ``puck`` (T+1, 3) positions, ``goal`` (3,)."""
+    start, end = puck[0, :2], puck[-1, :2]
+    if np.linalg.norm(end - goal[:2]) < GOAL_RADIUS:
+        return "success"
+    if np.linalg.norm(puck[:, :2] - start, axis=1).max() < 0.02:
+        return "untouched"
+    line = goal[:2] - start
+    along = float((end - start) @ line / np.linalg.norm(line))
+    if along < np.linalg.norm(line) - GOAL_RADIUS:
+        return "short"
+    if along > np.linalg.norm(line) + GOAL_RADIUS:
+        return "long"
+    return "aside"
+
+
+def measure(name: str, policy_for_episode, episodes: int) -> None:
+    """Play the episodes, then print success per distance bin and the failure kinds."""
+    env = make_env(ENV_ID)
+    distances, kinds = [], []
+    for i in range(episodes):
+        episode = run_episode(env, policy_for_episode(), SEED + i)
+        puck = episode.achieved_goal  # FetchSlide's achieved goal is the puck's position
+        distances.append(float(np.linalg.norm(episode.desired_goal[0, :2] - puck[0, :2])))
+        kinds.append(failure_kind(puck, episode.desired_goal[0]))
+    env.close()
+    distances, kinds = np.array(distances), np.array(kinds)
+    counts = Counter(kinds.tolist())
+    print(f"\n{name}: success {counts['success'] / episodes:.2f} on {episodes} fresh episodes")
+    print("  " + ", ".join(f"{kind} {counts[kind] / episodes:.2f}" for kind in
+                           ("untouched", "short", "long", "aside")))  # fmt: skip
+    for low, high in zip(BINS[:-1], BINS[1:]):
+        inside = (distances >= low) & (distances < high)
+        if inside.any():
+            print(
+                f"  goal {low:.1f}-{high:.1f} m away: {inside.sum():3d} episodes, "
+                f"success {np.mean(kinds[inside] == 'success'):.2f}, "
+                f"short {np.mean(kinds[inside] == 'short'):.2f}"
+            )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument(
+        "--policy", type=Path, action="append", help="checkpoint.pt or pretrained .json (default: shipped)"
+    )
+    args = parser.parse_args(argv)
+    from dh2_lite.pretrained import shipped_policy
+    from dh2_lite.trained_policy import load_agent
+
+    paths = args.policy or [shipped_policy(ENV_ID, "dh2"), shipped_policy(ENV_ID, "ddpg_her")]
+    print(f"{ENV_ID}, seeds from {SEED}")
+    if not args.policy:
+
+        def fresh_expert():
+            return make_expert(ENV_ID)
+
+        measure("scripted expert", fresh_expert, args.episodes)
+    for path in paths:
+        agent, _ = load_agent(path)
+        measure(str(path), lambda agent=agent: agent.act, args.episodes)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
