@@ -2,6 +2,7 @@
 
     python bench/bench_slide_limits.py                      # the shipped dh2 and ddpg_her, and the expert
     python bench/bench_slide_limits.py --policy runs/x/checkpoint.pt --episodes 200
+    python bench/bench_slide_limits.py --clone 3000   # also: behaviour cloning alone, 3,000 updates
 
 For each policy it plays ``--episodes`` fresh episodes (seeds 3,000,000 and up, so
 neither training nor the usual tests saw them) and sorts every episode into one kind:
@@ -87,9 +88,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--policy", type=Path, action="append", help="checkpoint.pt or pretrained .json (default: shipped)"
     )
+    parser.add_argument(
+        "--clone",
+        type=int,
+        metavar="UPDATES",
+        help="also clone 100 scripted demonstrations (as reproduce records them) with this many updates",
+    )
     args = parser.parse_args(argv)
     from dh2_lite.pretrained import shipped_policy
     from dh2_lite.trained_policy import load_agent
+
+    if args.clone:
+        from dh2_lite.behaviour_cloning import train_behaviour_cloning
+        from dh2_lite.config import preset
+        from dh2_lite.recording import record_episodes
+
+        demos = record_episodes(ENV_ID, 100, seed=10_000, only_successful=True, progress=False)
+        cloned = train_behaviour_cloning(
+            ENV_ID, demos, preset("fast"), updates=args.clone, eval_every=args.clone
+        )
+        measure(f"behaviour cloning alone ({args.clone} updates)", lambda: cloned.agent.act, args.episodes)
 
     paths = args.policy or [shipped_policy(ENV_ID, "dh2"), shipped_policy(ENV_ID, "ddpg_her")]
     print(f"{ENV_ID}, seeds from {SEED}")
