@@ -29,7 +29,7 @@ nbformat = pytest.importorskip("nbformat")
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 SOURCES = sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.py"))
 CELL_TIMEOUT_S = 120
-FIGURES_OVER_SEEDS = ("plot_mean_with_band(",)
+FIGURES_OVER_SEEDS = ("plot_mean_with_band(", "plot_final_success(")
 """Calls that draw a lesson's comparison over seeds: a cell making one must show its figure in smoke mode."""
 
 
