@@ -136,3 +136,26 @@ def test_table1_md_gives_each_budget_its_own_line_with_the_same_numbers_as_the_n
     lines = table_markdown(rows, "python -m dh2_lite reproduce").splitlines()
     assert "| FetchPush-v4 | 30 s | `dh2` | `fast` | 0.99 | 0.00 ± 0.00 | 1 | 0.00 |" in lines
     assert "| FetchPush-v4 | 10 min | `dh2` | `fast` | 0.99 | 0.70 ± 0.16 | 3 | 0.50, 0.70, 0.90 |" in lines
+
+
+def test_the_shipped_table_has_both_algorithms_over_three_seeds_under_one_budget_per_task():
+    """The repository's ``results/table1.json``: what notebooks 05 and 06 show on a fresh clone."""
+    from dh2_lite.implementation import repo_root
+    from dh2_lite.results import PAPER_TABLE_1
+
+    cells, note = read_table1(repo_root() / "results" / "table1.json")
+    assert cells, note
+    for env_id in PAPER_TABLE_1:
+        budgets = {
+            budget
+            for budget in {c.budget_seconds for c in cells if c.env_id == env_id}
+            if all(
+                any(
+                    (c.env_id, c.algo, c.preset, c.budget_seconds) == (env_id, algo, "fast", budget)
+                    and len(set(c.seeds)) >= 3
+                    for c in cells
+                )
+                for algo in ("ddpg_her", "dh2")
+            )
+        }
+        assert budgets, f"{env_id}: no budget under which both ddpg_her and dh2 have 3 seeds"
