@@ -212,15 +212,14 @@ for use_q_filter in (False, True):
 #
 # Three seeds of each on the same 50 demonstrations; the band runs from the lowest to the
 # highest seed. The flat line is the DDPG + HER baseline, read from the course's shipped
-# results (`results/results.json`), since training it live for 7 minutes per seed would
-# take too long here.
+# Table 1 (`results/table1.json`: its mean over 3 seeds after 8 minutes each, as lesson 06
+# shows), since training it live for 8 minutes per seed would take too long here.
 
 # %%
-import json
-
 from dh2_lite.behaviour_cloning import train_behaviour_cloning
 from dh2_lite.implementation import repo_root
 from dh2_lite.plotting import plot_mean_with_band
+from dh2_lite.results import read_table1
 from dh2_lite.training import train
 
 SEEDS = (0, 1, 2)
@@ -252,21 +251,16 @@ fig, ax = plt.subplots(figsize=(7, 3.8))
 plot_mean_with_band({"BC alone": bc_runs, "DH²": dh2_runs}, x="wall_seconds", ax=ax, title=ENV_ID)
 bc_last = np.mean([rows[-1]["success_rate"] for rows in bc_runs])
 ax.axhline(bc_last, color="C0", ls=":", lw=1)
-shipped = repo_root() / "results" / "results.json"
-baseline = []
-if shipped.is_file():
-    baseline = [
-        row
-        for row in json.loads(shipped.read_text()).get("results", [])
-        if row.get("env_id") == ENV_ID and row.get("algo") == "ddpg_her"
-    ]
-for row in baseline[:1]:
+shipped = repo_root() / "results" / "table1.json"
+cells, _ = read_table1(shipped)
+baseline = [cell for cell in cells if (cell.env_id, cell.algo, cell.preset) == (ENV_ID, "ddpg_her", "fast")]
+for cell in baseline[:1]:
     ax.axhline(
-        row["success_rate"],
+        cell.mean,
         color="C3",
         ls="--",
         lw=1,
-        label=f"DDPG + HER after {row['wall_seconds'] / 60:.0f} min (shipped, seed {row['seed']})",
+        label=f"DDPG + HER after {cell.budget_seconds / 60:.0f} min (Table 1: {cell.summary()})",
     )
 ax.legend(fontsize=8)
 plt.show()
