@@ -47,10 +47,11 @@ def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
     if np.linalg.norm(puck[:, :2] - start, axis=1).max() < 0.02:
         return "untouched"
     line = goal[:2] - start
-    along = float((end - start) @ line / np.linalg.norm(line))
-    if along < np.linalg.norm(line) - GOAL_RADIUS:
+    length = float(np.linalg.norm(line))
+    along = float((end - start) @ line) / length  # how far the puck went toward the goal
+    if along < length - GOAL_RADIUS:
         return "short"
-    if along > np.linalg.norm(line) + GOAL_RADIUS:
+    if along > length + GOAL_RADIUS:
         return "long"
     return "aside"
 

@@ -14,12 +14,13 @@ Two files of ``results/``, both one row per measured run:
 from __future__ import annotations
 
 import json
-import math
 import os
 import subprocess
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.json_output import to_json
@@ -108,7 +109,7 @@ class SeedRuns:
     @property
     def mean(self) -> float:
         """The mean success over the seeds."""
-        return sum(self.success_rates) / len(self.success_rates)
+        return float(np.mean(self.success_rates))
 
     @property
     def std(self) -> float:
@@ -117,8 +118,7 @@ class SeedRuns:
         With three seeds this is a rough measure of spread, not an error bar to trust:
         show every seed's value beside it.
         """
-        mean = self.mean
-        return math.sqrt(sum((value - mean) ** 2 for value in self.success_rates) / len(self.success_rates))
+        return float(np.std(self.success_rates))
 
     def summary(self) -> str:
         """``"0.74 ± 0.05 (3 seeds)"``."""
