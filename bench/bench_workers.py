@@ -11,6 +11,7 @@ machine; every rank takes a core. Examples:
     python bench/bench_workers.py --env FetchPush-v4 --workers 1 2 --seeds 0 1 --seconds 1200 --target 0.9
     python bench/bench_workers.py --env FetchPickAndPlace-v4 --algo dh2 --workers 1 2 --seconds 300
     python bench/bench_workers.py --env FetchPush-v4 --workers 1 2 --seconds 60 --chunk 60   # throughput only
+    python bench/bench_workers.py --workers 2 --seconds 60 --chunk 60 --set batch_size=256  # another setting
 """
 
 from __future__ import annotations
@@ -27,8 +28,10 @@ def dh2(*args: str) -> subprocess.CompletedProcess:
 
 
 def one_run(args, workers: int, seed: int) -> dict:
-    out = Path("runs/bench_workers") / f"{args.env}-{args.algo}-w{workers}-seed{seed}"
+    settings = "".join(f"-{item}" for item in args.set).replace("=", "")
+    out = Path("runs/bench_workers") / f"{args.env}-{args.algo}-w{workers}{settings}-seed{seed}"
     common = ["--env", args.env, "--algo", args.algo, "--preset", args.preset, "--seed", str(seed)]
+    common += [item for setting in args.set for item in ("--set", setting)]
     common += ["--out", str(out), "--workers", str(workers), "--no-progress"]
     if args.algo == "dh2":
         demos = Path("runs/bench_workers") / f"demos-{args.env}.npz"
@@ -59,6 +62,7 @@ def one_run(args, workers: int, seed: int) -> dict:
         "env": args.env,
         "algo": args.algo,
         "workers": workers,
+        "set": args.set,
         "seed": seed,
         "target": args.target,
         "reached": reached,
@@ -81,6 +85,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=600.0, help="the most training per run")
     parser.add_argument("--chunk", type=float, default=60.0, help="training seconds between fresh tests")
     parser.add_argument("--target", type=float, default=0.9)
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a setting for every run, as train --set (repeatable)")  # fmt: skip
     parser.add_argument("--episodes", type=int, default=100, help="fresh test episodes after each chunk")
     args = parser.parse_args()
     for workers in args.workers:
