@@ -96,7 +96,14 @@ class TrainConfig:
     episodes_per_cycle: int = 4
     """Episodes collected (one per parallel environment) before each round of updates."""
     updates_per_cycle: int = 40
-    """Gradient updates after each collection."""
+    """Gradient updates after each collection (in a run of one worker; see ``updates_scale_with_workers``)."""
+    updates_scale_with_workers: bool = True
+    """With N workers (``train --workers N``) a cycle collects N times the episodes, and each rank
+    makes N × ``updates_per_cycle`` updates, each averaging N ranks' minibatches: the run keeps the
+    preset's updates per environment step. False is baselines' MPI HER choice, the same updates per
+    cycle whatever N (N times fewer per step). Measured on 2 cores (README, bench/bench_workers.py):
+    with 2 workers and False, FetchPickAndPlace with dh2 reached 0.9 on 100 fresh episodes on neither
+    of 2 seeds in 7 minutes; with True on 1 of 2, as one worker did."""
     cycles_per_epoch: int = 10
     """Cycles between evaluations (and checkpoints): 2,000 environment steps with the defaults."""
     eval_episodes: int = 10
@@ -105,6 +112,10 @@ class TrainConfig:
     """Threads torch may use on the CPU. One is the robust choice on a 2-core laptop:
     measured here (bench/bench_updates.py), 2 threads fell from ~160 to ~1 update/s
     as soon as anything else wanted the second core, while 1 thread kept ~90."""
+
+    def updates_per_rank_cycle(self, world_size: int) -> int:
+        """Gradient updates each rank makes per cycle in a data-parallel run of ``world_size`` ranks."""
+        return self.updates_per_cycle * (world_size if self.updates_scale_with_workers else 1)
 
     def validate(self) -> None:
         """Raise UserError on settings that cannot work."""

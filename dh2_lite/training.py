@@ -356,7 +356,7 @@ class TrainingRun:
         # env_steps and episodes count every rank's: the run's, not this process's.
         self.env_steps += self.workers.world_size * len(self.envs) * self.dimensions.horizon
         self.episodes += self.workers.world_size * len(self.envs)
-        for _ in range(config.updates_per_cycle):
+        for _ in range(config.updates_per_rank_cycle(self.workers.world_size)):
             if self.workers.world_size == 1 and self.stop.requested:
                 break  # (ranks stop together, at the end of a cycle: see stop_requested)
             batch = self.buffer.sample(config.batch_size, self.rng)

@@ -6,6 +6,7 @@ Every test starts real processes through torchrun or ``train --workers``, on
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -19,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+
+from dh2_lite.config import preset
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -114,6 +117,13 @@ def test_two_ranks_end_with_identical_parameters_and_the_union_statistics(tmp_pa
         )
 
 
+def test_with_n_workers_each_rank_makes_n_times_the_updates_of_a_cycle_unless_told_not_to():
+    fast = preset("fast")
+    assert [fast.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 80, 320]
+    baselines = dataclasses.replace(fast, updates_scale_with_workers=False)
+    assert [baselines.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 40, 40]
+
+
 def dh2(*args: str, timeout: float = 240, **kwargs) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "dh2_lite", *args],
@@ -170,6 +180,9 @@ def test_two_workers_write_a_checkpoint_eval_loads_and_a_killed_run_resumes(tmp_
     assert trained.returncode == 0, trained.stderr[-2000:]
     rows = history(out)
     assert [row["workers"] for row in rows] == [2, 2] and rows[-1]["env_steps"] == 800  # both ranks' steps
+    smoke = preset("smoke")
+    cycles = 800 // (2 * smoke.episodes_per_cycle * 50)  # FetchReach's episodes last 50 steps
+    assert rows[-1]["updates"] == cycles * 2 * smoke.updates_per_cycle, "each rank makes 2x the updates"
     assert (out / "replay_buffer.rank1.pt").exists(), "rank 1 keeps its own buffer for --resume"
     evaluated = dh2("eval", "--checkpoint", str(out / "checkpoint.pt"), "--episodes", "2")
     assert evaluated.returncode == 0 and json.loads(evaluated.stdout)["episodes"] == 2, evaluated.stderr
