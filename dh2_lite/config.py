@@ -96,8 +96,8 @@ class TrainConfig:
     episodes_per_cycle: int = 4
     """Episodes collected (one per parallel environment) before each round of updates."""
     updates_per_cycle: int = 40
-    """Gradient updates after each collection (in a run of one worker; see ``updates_scale_with_workers``)."""
-    updates_scale_with_workers: bool = True
+    """Gradient updates after each collection (in a run of one worker; see ``updates_times_workers``)."""
+    updates_times_workers: bool = True
     """With N workers (``train --workers N``) a cycle collects N times the episodes, and each rank
     makes N × ``updates_per_cycle`` updates, each averaging N ranks' minibatches: the run keeps the
     preset's updates per environment step. False is baselines' MPI HER choice, the same updates per
@@ -115,7 +115,7 @@ class TrainConfig:
 
     def updates_per_rank_cycle(self, world_size: int) -> int:
         """Gradient updates each rank makes per cycle in a data-parallel run of ``world_size`` ranks."""
-        return self.updates_per_cycle * (world_size if self.updates_scale_with_workers else 1)
+        return self.updates_per_cycle * (world_size if self.updates_times_workers else 1)
 
     def validate(self) -> None:
         """Raise UserError on settings that cannot work."""

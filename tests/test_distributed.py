@@ -120,7 +120,7 @@ def test_two_ranks_end_with_identical_parameters_and_the_union_statistics(tmp_pa
 def test_with_n_workers_each_rank_makes_n_times_the_updates_of_a_cycle_unless_told_not_to():
     fast = preset("fast")
     assert [fast.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 80, 320]
-    baselines = dataclasses.replace(fast, updates_scale_with_workers=False)
+    baselines = dataclasses.replace(fast, updates_times_workers=False)
     assert [baselines.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 40, 40]
 
 
