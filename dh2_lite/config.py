@@ -103,7 +103,8 @@ class TrainConfig:
     preset's updates per environment step. False is baselines' MPI HER choice, the same updates per
     cycle whatever N (N times fewer per step). Measured on 2 cores (README, bench/bench_workers.py):
     with 2 workers and False, FetchPickAndPlace with dh2 reached 0.9 on 100 fresh episodes on neither
-    of 2 seeds in 7 minutes; with True on 1 of 2, as one worker did."""
+    of 2 seeds in 7 minutes, with True on 1 of 2 (one worker: on both). On 2 cores, one worker is
+    still the faster learner."""
     cycles_per_epoch: int = 10
     """Cycles between evaluations (and checkpoints): 2,000 environment steps with the defaults."""
     eval_episodes: int = 10

@@ -2,7 +2,8 @@
 
 One *cycle* collects ``episodes_per_cycle`` episodes (one per environment,
 stepped side by side so the actor runs on a batch), stores them, and makes
-``updates_per_cycle`` gradient updates. Every ``cycles_per_epoch`` cycles the
+``updates_per_cycle`` gradient updates (N times that on each of N workers:
+``TrainConfig.updates_times_workers``). Every ``cycles_per_epoch`` cycles the
 deterministic policy is tested on ``eval_episodes`` fixed episodes and one row
 is logged. The loop stops at a wall-clock budget (``seconds``), a step budget
 (``steps``), or once the test success reaches ``target_success``; budgets
