@@ -3,9 +3,11 @@
 Each run trains in chunks of ``--chunk`` seconds (``train --workers N``, resumed
 after each chunk), and after each chunk its policy is tested on ``--episodes``
 fresh episodes (outside the run's own clock, so the tests cost the run
-nothing). It prints, per worker count and seed: the wall-clock and env steps
-when the fresh-episode success first reached ``--target``, the env steps/s
-and updates/s of the run, and the last success. Run it on an otherwise idle
+nothing). Each run starts afresh in ``runs/bench_workers/``, replacing the
+folder of an earlier run of the same settings. It prints, per worker count
+and seed: the wall-clock and env steps when the fresh-episode success first
+reached ``--target``, the env steps/s and updates/s of the run, and the last
+success. Run it on an otherwise idle
 machine; every rank takes a core. Examples:
 
     python bench/bench_workers.py --env FetchPush-v4 --workers 1 2 --seeds 0 1 --seconds 1200 --target 0.9
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +33,7 @@ def dh2(*args: str) -> subprocess.CompletedProcess:
 def one_run(args, workers: int, seed: int) -> dict:
     settings = "".join(f"-{item}" for item in args.set).replace("=", "")
     out = Path("runs/bench_workers") / f"{args.env}-{args.algo}-w{workers}{settings}-seed{seed}"
+    shutil.rmtree(out, ignore_errors=True)  # a fresh run: the chunks resume only each other
     common = ["--env", args.env, "--algo", args.algo, "--preset", args.preset, "--seed", str(seed)]
     common += [item for setting in args.set for item in ("--set", setting)]
     common += ["--out", str(out), "--workers", str(workers), "--no-progress"]
