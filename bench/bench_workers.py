@@ -7,8 +7,7 @@ nothing). Each run starts afresh in ``runs/bench_workers/``, replacing the
 folder of an earlier run of the same settings. It prints, per worker count
 and seed: the wall-clock and env steps when the fresh-episode success first
 reached ``--target``, the env steps/s and updates/s of the run, and the last
-success. Run it on an otherwise idle
-machine; every rank takes a core. Examples:
+success. Run it on an otherwise idle machine; every rank takes a core. Examples:
 
     python bench/bench_workers.py --env FetchPush-v4 --workers 1 2 --seeds 0 1 --seconds 1200 --target 0.9
     python bench/bench_workers.py --env FetchPickAndPlace-v4 --algo dh2 --workers 1 2 --seconds 300
