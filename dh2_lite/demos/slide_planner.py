@@ -7,7 +7,11 @@ errors in the contact and the arm's top speed send the puck short or wide.
 episode, by trying them: at the episode's first step it copies the MuJoCo
 state into a second environment, plays the whole strike there for each
 candidate (run-up length, aim turned a few degrees, distance scaled a few per
-cent), and then plays the best one for real.
+cent), and then plays the best one for real. The search is coarse, then fine:
+when no candidate of the coarse grid gets close enough, the aim is tried
+degree by degree around the best one. Far goals need it: their strikes win
+with a short run-up and an aim within a degree or two, where the coarse grid's
+3-degree steps miss (``docs/results.md``, scripted demonstrators).
 
 Like every expert of the course it is *privileged*: the others read the
 object's position and velocity from the observation; this one also reads the
@@ -24,14 +28,18 @@ import numpy as np
 
 from dh2_lite.demos.scripted_experts import SlideExpert
 
-RUN_UPS = (0.08, 0.12, 0.16, 0.22)
+RUN_UPS = (0.08, 0.04, 0.12, 0.16, 0.22)
 AIM_ANGLES_DEG = (0.0, -3.0, 3.0, -6.0, 6.0)
 DISTANCE_SCALES = (1.0, 0.94, 1.06, 1.12, 1.2)
 CANDIDATES = [
     {"run_up": run_up, "aim_angle": np.radians(angle), "distance_scale": scale}
     for run_up, angle, scale in itertools.product(RUN_UPS, AIM_ANGLES_DEG, DISTANCE_SCALES)
 ]
-"""The settings tried, the scripted expert's own first (100 in all; most episodes stop at the first)."""
+"""The coarse grid, the scripted expert's own settings first (125 in all; most episodes stop at the first)."""
+
+FINE_AIM_STEPS_DEG = (-2.0, -1.0, 1.0, 2.0)
+FINE_DISTANCE_SCALES = (0.9, 1.0, 1.1)
+"""The fine search: the aim turned by these degrees from the coarse best, at these distance scales."""
 
 GOOD_ENOUGH_M = 0.02
 """A candidate that stops the puck this close to the goal is taken at once (success is < 0.05 m)."""
@@ -85,15 +93,30 @@ class PlanningSlideExpert(SlideExpert):
         return super().clean_action(observation)
 
     def best_settings(self, observation: dict[str, np.ndarray]) -> dict:
-        """The candidate whose simulated strike ends nearest the goal (the first good enough one)."""
-        best, best_distance = CANDIDATES[0], np.inf
-        for settings in CANDIDATES:
+        """The candidate whose simulated strike ends nearest the goal (the first good enough one):
+        from the coarse grid, then, if none was good enough, from the fine aims around its best."""
+        best, distance = self.nearest(CANDIDATES, observation)
+        if distance >= GOOD_ENOUGH_M:
+            finer = [
+                {**best, "aim_angle": best["aim_angle"] + np.radians(step), "distance_scale": scale}
+                for step, scale in itertools.product(FINE_AIM_STEPS_DEG, FINE_DISTANCE_SCALES)
+            ]
+            fine_best, fine_distance = self.nearest(finer, observation)
+            if fine_distance < distance:
+                best = fine_best
+        return best
+
+    def nearest(self, candidates: list[dict], observation: dict[str, np.ndarray]) -> tuple[dict, float]:
+        """The candidate whose strike ends nearest the goal and that distance (m), stopping at the
+        first good enough one."""
+        best, best_distance = candidates[0], np.inf
+        for settings in candidates:
             distance = self.simulate(settings, observation)
             if distance < best_distance:
                 best, best_distance = settings, distance
             if distance < GOOD_ENOUGH_M:
                 break
-        return best
+        return best, best_distance
 
     def simulate(self, settings: dict, observation: dict[str, np.ndarray]) -> float:
         """Final puck-to-goal distance (metres) of a whole strike with ``settings``, played in the copy."""

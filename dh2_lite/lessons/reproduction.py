@@ -217,9 +217,15 @@ def _train_command(cell: Cell, run_dir: Path, demos: Path | None) -> list[str]:
 
 
 def _demonstrations(env_id: str, runs_dir: Path) -> Path:
+    """The task's demonstration file, recorded once: FetchSlide's from the planning demonstrator
+    (0.99 against the scripted strike's 0.65: ``docs/results.md``), the others' from the scripted."""
+    from dh2_lite.demos.recording import PLANNED_TASKS
+
     path = runs_dir / f"demos-{env_id}.npz"
+    planned = env_id in PLANNED_TASKS
     if not path.exists():
-        print(f"recording {DEMONSTRATIONS} scripted demonstrations of {env_id}", file=sys.stderr, flush=True)
+        kind = "planned" if planned else "scripted"
+        print(f"recording {DEMONSTRATIONS} {kind} demonstrations of {env_id}", file=sys.stderr, flush=True)
         subprocess.run(
             _python(
                 "demos",
@@ -233,6 +239,7 @@ def _demonstrations(env_id: str, runs_dir: Path) -> Path:
                 "--out",
                 str(path),
                 "--no-progress",
+                *(["--planner"] if planned else []),
             ),
             check=True,
         )
