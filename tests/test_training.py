@@ -93,6 +93,24 @@ def test_dh2_trains_from_a_demonstration_file(tmp_path):
     request = TrainRequest("FetchReach-v4", "dh2", "smoke", {"q_filter": False}, steps=200, demos=path)
     result = train(request, progress=False)
     assert result.history[-1]["bc_loss"] > 0.0
+    assert 0.0 <= result.history[-1]["q_filter_share"] <= 1.0, "the Q-filter's share is logged per epoch"
+
+
+def test_metrics_csv_has_every_rows_columns_when_a_newer_version_logs_one_more(tmp_path):
+    """A run resumed by a version that logs a new column still writes its CSV (the older rows
+    leave that column empty), instead of failing at its first save."""
+    import csv
+
+    from dh2_lite.run.run_folder import RunFolder
+
+    RunFolder(tmp_path).write_metrics(
+        [{"env_steps": 1, "success_rate": 0.5}, {"env_steps": 2, "success_rate": 0.7, "q_filter_share": 0.25}]
+    )
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert rows == [
+        {"env_steps": "1", "success_rate": "0.5", "q_filter_share": ""},
+        {"env_steps": "2", "success_rate": "0.7", "q_filter_share": "0.25"},
+    ]
 
 
 def test_cli_train_eval_render(tmp_path, capsys):

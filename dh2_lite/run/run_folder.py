@@ -181,7 +181,9 @@ class RunFolder:
         atomic_write_bytes(self.path / "metrics.jsonl", rows.encode())
         text = io.StringIO()
         if history:
-            writer = csv.DictWriter(text, fieldnames=list(history[0]))
+            # Every row's columns, in order: a run resumed by a newer version may log one more.
+            columns = list(dict.fromkeys(key for row in history for key in row))
+            writer = csv.DictWriter(text, fieldnames=columns, restval="")
             writer.writeheader()
             writer.writerows(history)
         atomic_write_bytes(self.path / "metrics.csv", text.getvalue().encode())
