@@ -7,6 +7,8 @@ measures whether it helps, on FetchPickAndPlace and FetchSlide:
     python bench/bench_prioritized_demos.py              # train and test every cell (resumable)
     python bench/bench_prioritized_demos.py --report     # only rewrite the table and the figure
     python bench/bench_prioritized_demos.py --tasks FetchPickAndPlace-v4 --seeds 0
+    # a variant of some cells: here DH² with cloning without the Q-filter, beside the table's own
+    python bench/bench_prioritized_demos.py --algos dh2_bc --sampling uniform --set q_filter=false
 
 Each cell is one serial run (one core; ``--set pipelined=false``) of a fixed budget in env
 steps, ``STEPS``, tested every epoch on 20 episodes (the curve) and, at the end, on the 100
@@ -17,6 +19,10 @@ Ctrl-C (or SIGTERM) saves the running cell.
 
 Written: ``results/prioritized_demos.json`` (rows with their curves), ``.md`` (time to
 ``TARGETS`` and held-out success per seed) and ``.png`` (success against env steps).
+
+``--set FIELD=VALUE`` trains cells of its own, named and recorded with their settings, and the
+report compares each with the same cell without them (``--reuse FILE`` takes the cells already
+in another table of this bench instead of training them again).
 """
 
 from __future__ import annotations
@@ -57,11 +63,14 @@ from dh2_lite.lessons.table1_to_target import (
 )
 from dh2_lite.run.training_run import EVAL_SEED
 
-STEPS = {"FetchPickAndPlace-v4": 160_000, "FetchSlide-v4": 240_000}
-"""Each cell's budget in env steps: about 7 and 11 minutes of one idle core (serial ``fast``)."""
+STEPS = {"FetchPickAndPlace-v4": 160_000, "FetchSlide-v4": 240_000, "FetchPush-v4": 160_000}
+"""Each cell's budget in env steps: about 7, 11 and 7 minutes of one idle core (serial ``fast``)."""
 
-TARGETS = {"FetchPickAndPlace-v4": 0.9, "FetchSlide-v4": 0.7}
+TARGETS = {"FetchPickAndPlace-v4": 0.9, "FetchSlide-v4": 0.7, "FetchPush-v4": 0.9}
 """The success whose first reaching (on the 20-episode tests) the table times, as the issue asks."""
+
+TASKS = ("FetchPickAndPlace-v4", "FetchSlide-v4")
+"""The tasks of the table the issue asks for (``--tasks FetchPush-v4`` for a variant's check)."""
 
 ALGOS = ("dh2", "dh2_bc")
 SEEDS = (0, 1, 2)
@@ -78,27 +87,42 @@ class PriorityCell:
     prioritized: bool
     seed: int
     steps: int
+    settings: tuple[tuple[str, str], ...] = ()
+    """More ``--set`` fields of this cell, sorted (none: the table's own cells)."""
 
     @property
     def name(self) -> str:
-        return f"{self.env_id}-{self.algo}-{'prioritized' if self.prioritized else 'uniform'}-seed{self.seed}"
+        variant = "".join(f"-{field}={value}" for field, value in self.settings)
+        return f"{self.env_id}-{self.algo}-{sampling(self.prioritized)}{variant}-seed{self.seed}"
 
     def key(self) -> tuple:
-        return (self.env_id, self.algo, self.prioritized, self.seed)
+        return (self.env_id, self.algo, self.prioritized, self.settings, self.seed)
+
+
+def sampling(prioritized: bool) -> str:
+    return "prioritized" if prioritized else "uniform"
 
 
 def row_key(row: dict) -> tuple:
-    return (row["env_id"], row["algo"], row["prioritized"], row["seed"])
+    settings = tuple(sorted(row.get("settings", {}).items()))
+    return (row["env_id"], row["algo"], row["prioritized"], settings, row["seed"])
 
 
-def plan(tasks: list[str], seeds: list[int], steps: dict[str, int]) -> list[PriorityCell]:
+def plan(
+    tasks: list[str],
+    seeds: list[int],
+    steps: dict[str, int],
+    algos: tuple[str, ...] = ALGOS,
+    samplings: tuple[bool, ...] = (False, True),
+    settings: tuple[tuple[str, str], ...] = (),
+) -> list[PriorityCell]:
     """Task by task, seed by seed, every method uniform then prioritised."""
     return [
-        PriorityCell(env_id, algo, prioritized, seed, steps[env_id])
+        PriorityCell(env_id, algo, prioritized, seed, steps[env_id], settings)
         for env_id in tasks
         for seed in seeds
-        for algo in ALGOS
-        for prioritized in (False, True)
+        for algo in algos
+        for prioritized in samplings
     ]
 
 
@@ -107,6 +131,7 @@ def train_command(cell: PriorityCell, run_dir: Path, demos: Path) -> list[str]:
         "eval_episodes": SELECTION_EPISODES,
         "pipelined": "false",
         "demo_priority": str(cell.prioritized).lower(),
+        **dict(cell.settings),
     }
     run = (cell.env_id, cell.algo, "fast", cell.seed)
     budget = ["--steps", str(cell.steps)]
@@ -124,6 +149,7 @@ def test_cell(cell: PriorityCell, run_dir: Path) -> dict:
         "algo": cell.algo,
         "prioritized": cell.prioritized,
         "seed": cell.seed,
+        "settings": dict(cell.settings),
         "steps": cell.steps,
         "target": TARGETS[cell.env_id],
         "env_steps_to_target": None if reached is None else reached["env_steps"],
@@ -142,9 +168,26 @@ def test_cell(cell: PriorityCell, run_dir: Path) -> dict:
     }
 
 
-def run(cells: list[PriorityCell], runs_dir: Path, table: Path) -> None:
-    """Train and test every cell not yet in ``table``, one at a time, each row recorded at once."""
-    done = {row_key(row) for row in read_table_rows(table, row_key)}
+def lowest_after(history: list[dict], target: float) -> float | None:
+    """The lowest test success after the first test that reached ``target`` (None if none did):
+    how far a curve falls after its peak."""
+    reached = [index for index, row in enumerate(history) if row["success_rate"] >= target]
+    return None if not reached else min(row["success_rate"] for row in history[reached[0] :])
+
+
+def run(cells: list[PriorityCell], runs_dir: Path, table: Path, reuse: Path | None = None) -> None:
+    """Train and test every cell not yet in ``table``, one at a time, each row recorded at once.
+    A cell already in ``reuse`` (another table of this bench) is copied from it, not trained."""
+    rows = read_table_rows(table, row_key)
+    done = {row_key(row) for row in rows}
+    if reuse is not None:
+        wanted = {cell.key() for cell in cells} - done
+        copied = [row for row in read_table_rows(reuse, row_key) if row_key(row) in wanted]
+        if copied:
+            rows += copied
+            atomic_write_bytes(table, (to_json({"runs": rows}, indent=1) + "\n").encode())
+            done |= {row_key(row) for row in copied}
+            print(f"{len(copied)} cells taken from {reuse}", file=sys.stderr)
     todo = [cell for cell in cells if cell.key() not in done]
     left = sum(cell.steps for cell in todo) / REFERENCE_STEPS_PER_SECOND / 3600
     print(f"{len(cells) - len(todo)} of {len(cells)} cells done; about {left:.1f} h left", file=sys.stderr)
@@ -186,6 +229,12 @@ def _steps(value: int | None) -> str:
     return "—" if value is None else f"{value / 1000:.0f}k"
 
 
+def variant(row: dict) -> str:
+    """How a row's cell drew demonstrations, and any settings of its own: "uniform, q_filter=false"."""
+    settings = ", ".join(f"{field}={value}" for field, value in sorted(row.get("settings", {}).items()))
+    return ("prioritised" if row["prioritized"] else "uniform") + (f", {settings}" if settings else "")
+
+
 def markdown(rows: list[dict], command: str) -> str:
     """One line per (task, method, sampling): per-seed time to target, last tests, held-out success."""
     lines = [
@@ -196,47 +245,72 @@ def markdown(rows: list[dict], command: str) -> str:
         f"(seeds {REPORT_SEED:,}+). Minutes are this machine's, which may have been shared.",
         "",
         "| task | method | demonstrations | seeds | steps to target, per seed | minutes to target | "
-        f"mean of last {LAST_TESTS} tests | held-out success |",
-        "|---|---|---|---|---|---|---|---|",
+        f"lowest test after it | mean of last {LAST_TESTS} tests | held-out success |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     groups: dict[tuple, list[dict]] = {}
-    for row in sorted(rows, key=lambda r: (r["env_id"], r["algo"], r["prioritized"], r["seed"])):
-        groups.setdefault((row["env_id"], row["algo"], row["prioritized"]), []).append(row)
-    for (env_id, algo, prioritized), group in groups.items():
+    for row in sorted(rows, key=lambda r: (r["env_id"], r["algo"], variant(r), r["seed"])):
+        groups.setdefault((row["env_id"], row["algo"], variant(row)), []).append(row)
+    for (env_id, algo, drawn), group in groups.items():
         target = group[0]["target"]
         minutes = ", ".join(
             "—" if r["wall_seconds_to_target"] is None else f"{r['wall_seconds_to_target'] / 60:.1f}"
             for r in group
         )
+        lowest = ", ".join(_fraction(lowest_after(row_curve(r), r["target"])) for r in group)
         lines.append(
-            f"| {env_id} | `{algo}` | {'prioritised' if prioritized else 'uniform'} | "
+            f"| {env_id} | `{algo}` | {drawn} | "
             f"{', '.join(str(r['seed']) for r in group)} | "
             f"to {target}: {', '.join(_steps(r['env_steps_to_target']) for r in group)} | {minutes} | "
-            f"{_mean_sd([r['last_tests_success'] for r in group])} | "
+            f"{lowest} | {_mean_sd([r['last_tests_success'] for r in group])} | "
             f"{_mean_sd([r['heldout_success'] for r in group])} |"
         )
     lines += ["", *verdicts(groups)]
     return "\n".join(lines) + "\n"
 
 
+def _fraction(value: float | None) -> str:
+    return "—" if value is None else f"{value:.2f}"
+
+
 def verdicts(groups: dict[tuple, list[dict]]) -> list[str]:
-    """Prioritised minus uniform held-out success, against the noise of the seeds that both finished."""
+    """Prioritised minus uniform, and each variant with settings of its own minus the same cells
+    without them: held-out success, and the lowest test after the target, against the noise of
+    the seeds that both finished."""
     lines = []
-    for env_id, algo in sorted({(key[0], key[1]) for key in groups}):
-        uniform = {r["seed"]: r["heldout_success"] for r in groups.get((env_id, algo, False), [])}
-        prioritized = {r["seed"]: r["heldout_success"] for r in groups.get((env_id, algo, True), [])}
-        seeds = sorted(set(uniform) & set(prioritized))
-        if len(seeds) < 2:
+    for env_id, algo, drawn in sorted(groups):
+        base = drawn.split(", ")[0]
+        against = "uniform" if drawn == "prioritised" else base if drawn != base else None
+        if against is None or (env_id, algo, against) not in groups:
             continue
-        differences = [prioritized[seed] - uniform[seed] for seed in seeds]
-        mean = statistics.fmean(differences)
-        error = statistics.stdev(differences) / len(differences) ** 0.5
-        verdict = "beyond seed noise" if abs(mean) > 2 * error else "within seed noise"
-        lines.append(
-            f"- {env_id}, `{algo}`: prioritised − uniform held-out success {mean:+.2f} "
-            f"(standard error {error:.2f} over {len(seeds)} paired seeds): {verdict}."
-        )
+        for measure in ("heldout_success", "lowest_test_after_target"):
+            line = _paired(groups[(env_id, algo, drawn)], groups[(env_id, algo, against)], measure)
+            if line:
+                lines.append(f"- {env_id}, `{algo}`: {drawn} − {against}, {line}")
     return lines
+
+
+def _measure(row: dict, measure: str) -> float | None:
+    if measure == "lowest_test_after_target":
+        return lowest_after(row_curve(row), row["target"])
+    return row[measure]
+
+
+def _paired(rows: list[dict], baseline: list[dict], measure: str) -> str | None:
+    """The mean paired difference of ``measure`` over the seeds both sets finished, with its verdict."""
+    ours = {r["seed"]: _measure(r, measure) for r in rows}
+    theirs = {r["seed"]: _measure(r, measure) for r in baseline}
+    seeds = sorted(
+        seed for seed in set(ours) & set(theirs) if ours[seed] is not None and theirs[seed] is not None
+    )
+    if len(seeds) < 2:
+        return None
+    differences = [ours[seed] - theirs[seed] for seed in seeds]
+    mean = statistics.fmean(differences)
+    error = statistics.stdev(differences) / len(differences) ** 0.5
+    verdict = "beyond seed noise" if abs(mean) > 2 * error else "within seed noise"
+    what = "held-out success" if measure == "heldout_success" else "lowest test after the target"
+    return f"{what} {mean:+.2f} (standard error {error:.2f} over {len(seeds)} paired seeds): {verdict}."
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -255,8 +329,7 @@ def plot(rows: list[dict], path: Path) -> None:
         runs: dict[str, list[list[dict]]] = {}
         for row in rows:
             if (row["env_id"], row["algo"]) == (env_id, algo):
-                label = "prioritised" if row["prioritized"] else "uniform"
-                runs.setdefault(label, []).append(row_curve(row))
+                runs.setdefault(variant(row), []).append(row_curve(row))
         title = f"{env_id.removesuffix('-v4')}, {algo}"
         for axis, x in zip(axes[:, column], ("env_steps", "wall_seconds")):
             plot_mean_with_band(dict(sorted(runs.items(), reverse=True)), x=x, ax=axis, title=title)
@@ -271,13 +344,31 @@ def write_reports(table: Path, command: str) -> None:
     plot(rows, table.with_suffix(".png"))
 
 
+def _setting(text: str) -> tuple[str, str]:
+    """``FIELD=VALUE`` → (field, value), checked as ``train --set`` would check it."""
+    from dh2_lite.run.overrides import parse_overrides
+
+    ((field, _),) = parse_overrides([text]).items()  # refuses an unknown field or a bad value
+    return field, text.split("=", 1)[1]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", default=list(STEPS), choices=list(STEPS))
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(STEPS))
     parser.add_argument("--seeds", nargs="+", type=int, default=list(SEEDS))
     parser.add_argument("--runs", type=Path, default=Path("runs/prioritized_demos"))
     parser.add_argument("--results", type=Path, default=Path("results/prioritized_demos.json"))
     parser.add_argument("--steps", type=int, help="one budget for every task (a smoke check); default STEPS")
+    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
+    parser.add_argument(
+        "--sampling", nargs="+", default=["uniform", "prioritized"], choices=["uniform", "prioritized"]
+    )
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="a variant's setting"
+    )
+    parser.add_argument(
+        "--reuse", type=Path, help="another table of this bench: its cells are not trained again"
+    )
     parser.add_argument("--report", action="store_true", help="only rewrite the .md and .png from the .json")
     args = parser.parse_args()
     # the command that trains the rows (--report only redraws them)
@@ -288,7 +379,10 @@ def main() -> None:
     try:
         if not args.report:
             steps = {task: args.steps or STEPS[task] for task in args.tasks}
-            run(plan(args.tasks, args.seeds, steps), args.runs, args.results)
+            samplings = tuple(choice == "prioritized" for choice in args.sampling)
+            settings = tuple(sorted(_setting(text) for text in args.set))
+            cells = plan(args.tasks, args.seeds, steps, tuple(args.algos), samplings, settings)
+            run(cells, args.runs, args.results, args.reuse)
     except KeyboardInterrupt:
         print("interrupted: the running cell saved; run the same command to continue", file=sys.stderr)
     except UserError as error:
