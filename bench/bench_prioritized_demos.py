@@ -238,7 +238,7 @@ def variant(row: dict) -> str:
 def markdown(rows: list[dict], command: str) -> str:
     """One line per (task, method, sampling): per-seed time to target, last tests, held-out success."""
     lines = [
-        "# Uniform against prioritised demonstrations",
+        "# Demonstration cells: uniform, prioritised, and variants (bench/bench_prioritized_demos.py)",
         "",
         f"`{command}`; each cell one serial run of a fixed number of env steps; tests during training",
         f"on {SELECTION_EPISODES} episodes, the held-out success on {REPORT_EPISODES} others "
