@@ -237,11 +237,12 @@ print("last check, saturated share per dimension:", ", ".join(f"{v:.1%}" for v i
 # 0, the critic rates the actor above the demonstrator everywhere and the cloning term is off,
 # for better (the actor is better) or worse (the critic overestimates the actor's own actions).
 #
-# Each update computes this share (the `q_filter_share` its `update` returns), but the epoch's
-# log row keeps only `bc_loss`, the masked cloning loss $\frac1N \sum_i m_i \|\mu(s_i) - a_i\|^2$.
-# A `bc_loss` near 0 has two readings: the actor copies the demonstrations, or the filter lets
-# none through. So here the share is measured after each epoch, with `q_filter_share`, on every
-# transition of the 100 demonstrations with its own goal (training also relabels them with HER).
+# Each update computes this share (the `q_filter_share` its `update` returns), and the epoch's
+# log row keeps its mean over the epoch's minibatches, beside `bc_loss`, the masked cloning loss
+# $\frac1N \sum_i m_i \|\mu(s_i) - a_i\|^2$. A `bc_loss` near 0 has two readings: the actor copies
+# the demonstrations, or the filter lets none through; the share tells them apart. The minibatches'
+# demonstration rows have HER-relabelled goals, so here the share is also measured after each
+# epoch, with `q_filter_share`, on every transition of the 100 demonstrations with its own goal.
 
 # %%
 from dh2_lite.demos.recording import record_episodes
@@ -305,6 +306,13 @@ for at, share in filter_shares:
 # demonstrator's among them, score lower. A low share says the actor is at the critic's peak;
 # whether the actor is also better than the demonstrator, only the test success says (here both
 # succeed).
+#
+# On FetchPickAndPlace the same bias costs something. There the logged share was 0.21–0.31 at
+# every epoch, from the first, when the policy succeeded 0–15 % of the time and every
+# demonstration succeeds; three quarters of the cloning was off from the start. Those runs
+# reached 0.9 and then fell to 0.2–0.4 before recovering, and without the filter (`--set
+# q_filter=false`) they reached 0.9 in under half the steps and never fell below 0.75 (three seeds
+# each: `docs/results.md`, why DH² with cloning dips).
 #
 # ## The normalisers
 #
