@@ -423,9 +423,10 @@ def test_python_dash_m_demos_prints_the_success_rate(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_the_slide_planner_predicts_what_then_happens():
-    """The copy of the simulator plays the strike exactly as the real env then does, and the planner
-    takes the candidate whose simulated strike ends nearest the goal."""
+def test_the_slide_planner_predicts_what_then_happens_and_its_fine_search_wins_a_far_goal():
+    """The copy of the simulator plays the strike exactly as the real env then does; the planner
+    takes the candidate whose simulated strike ends nearest the goal; and on a far goal (seed 85,
+    0.81 m) where the coarse grid's best stops 6 cm off, the degree-by-degree aim succeeds."""
     from dh2_lite.demos.slide_planner import CANDIDATES, PlanningSlideExpert
     from dh2_lite.tasks.envs import make_env
     from dh2_lite.tasks.rollouts import run_episode
@@ -433,8 +434,8 @@ def test_the_slide_planner_predicts_what_then_happens():
     env = make_env("FetchSlide-v4")
     expert = PlanningSlideExpert()
     expert.attach(env)
-    predictions = {}
-    choose = expert.best_settings
+    predictions: dict = {"searches": []}
+    choose, nearest = expert.best_settings, expert.nearest
 
     def spied(observation):
         best = choose(observation)
@@ -442,12 +443,22 @@ def test_the_slide_planner_predicts_what_then_happens():
         predictions["first"] = expert.simulate(CANDIDATES[0], observation)
         return best
 
-    expert.best_settings = spied
+    def spied_nearest(candidates, observation):
+        found = nearest(candidates, observation)
+        predictions["searches"].append(found[1])
+        return found
+
+    expert.best_settings, expert.nearest = spied, spied_nearest
     expert.reset()
-    played = run_episode(env, expert, seed=5003)  # a far goal: the scripted settings stop 7 cm off
+    played = run_episode(env, expert, seed=85)
     final = float(np.linalg.norm(played.achieved_goal[-1] - played.desired_goal[-1]))
     assert final == pytest.approx(predictions["best"], abs=1e-9), "the copy must play exactly like the env"
     assert predictions["best"] <= predictions["first"]
+    assert len(predictions["searches"]) == 2, "a coarse search that misses must be followed by the fine one"
+    coarse, fine = predictions["searches"]
+    assert coarse >= 0.05 and fine < 0.05 and played.success, (
+        f"the coarse grid's best should miss ({coarse:.3f} m) and the fine aim search win ({fine:.3f} m)"
+    )
 
 
 @pytest.mark.slow
