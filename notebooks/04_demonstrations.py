@@ -246,12 +246,14 @@ _ = widgets.interact(
 # %% [markdown]
 # ## Exercise 4.2–4.4: behaviour cloning with the Q-filter
 #
-# On a fresh agent the critic knows nothing, so the Q-filter keeps a random part of the
-# demo rows; as the critic learns, it keeps the demo actions the critic rates above the
-# actor's, which is only as right as the critic. Measured here on PickAndPlace (two seeds,
-# `docs/results.md`): while the critic still learns from failed episodes, the filter lets
-# go of cloning, and DH² with cloning fell from 0.9 to 0.2–0.3 on its tests before it
-# recovered; the same runs with `q_filter=False` never fell below 0.85.
+# The Q-filter keeps the demo actions the critic rates above the actor's, which is only as
+# right as the critic, and the comparison is not a fair one: from its first update the actor
+# is trained to climb the critic, so its own action sits where the critic rates highest. On
+# PickAndPlace (seed 0, `docs/results.md`) the filter let only 21–31 % of the demonstration
+# rows into the cloning term at every epoch, from the first, when the policy succeeded 0–15 %
+# of the time and every demonstration succeeds. Over three seeds, DH² with cloning reached 0.9
+# on its tests and then fell to 0.2–0.4 before it recovered; the same runs with
+# `q_filter=False` reached 0.9 in under half the steps and never fell below 0.75.
 
 # %%
 import torch
