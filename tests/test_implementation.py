@@ -154,8 +154,13 @@ def student_folder(tmp_path: Path, module_name: str, source: str) -> Path:
     return folder
 
 
+LOG_ONLY = ("wall_seconds", "q_filter_share")
+"""Columns that do not say what was learnt: the clock, and the Q-filter's share (read with the
+student's ``q_filter`` for the log even where the update did not use it)."""
+
+
 def rows(result) -> list[dict]:
-    return [{key: value for key, value in row.items() if key != "wall_seconds"} for row in result.history]
+    return [{key: value for key, value in row.items() if key not in LOG_ONLY} for row in result.history]
 
 
 def smoke_dh2_run(demos, functions=None):
