@@ -69,7 +69,7 @@ class TrainRequest:
     env_id: str
     """A Fetch task (``FetchPush-v4``...) or ``BitFlipping-N``."""
     algo: str = "ddpg_her"
-    """``ddpg``, ``ddpg_her`` or ``dh2`` (``rl.config.ALGORITHMS``)."""
+    """``ddpg``, ``ddpg_her``, ``dh2`` or ``dh2_bc`` (``rl.config.ALGORITHMS``)."""
     preset: str = "fast"
     """The named settings the run starts from: ``paper``, ``fast`` or ``smoke``."""
     overrides: Mapping[str, Any] = field(default_factory=dict)
