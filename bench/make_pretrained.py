@@ -237,9 +237,12 @@ def main() -> None:
     out = Path("runs/pretrained") / f"{args.env}-{args.algo}-{args.preset}-seed{args.seed}"
     demos = None
     if args.algo in DEMONSTRATION_ALGORITHMS:
-        from dh2_lite.demos.recording import record_episodes
+        from dh2_lite.demos.recording import PLANNED_TASKS, record_episodes
 
-        demos = record_episodes(args.env, args.demos, seed=10_000, only_successful=True, progress=False)
+        planner = args.env in PLANNED_TASKS  # FetchSlide: the planning demonstrator, as reproduce's
+        demos = record_episodes(
+            args.env, args.demos, seed=10_000, only_successful=True, progress=False, planner=planner
+        )
     result = train(
         TrainRequest(
             args.env,
