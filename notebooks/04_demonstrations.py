@@ -254,8 +254,8 @@ _ = widgets.interact(
 # of the time and every demonstration succeeds. Over three seeds, DH² with cloning reached 0.9
 # on its tests and then fell to 0.2–0.4 before it recovered; the same runs with
 # `q_filter=False` reached 0.9 in under half the steps and never fell below 0.75. On FetchPush
-# it goes the other way (two seeds): without the filter the runs stalled at 0.75 on held-out
-# episodes, against 0.93 with it, since cloning every row at weight 100 holds the policy to
+# it goes the other way (three seeds): without the filter the runs ended at 0.77 on held-out
+# episodes, against 0.91 with it, since cloning every row at weight 100 holds the policy to
 # what it can copy of the expert. So `dh2_bc` keeps the filter, dip and all.
 
 # %%
