@@ -161,3 +161,21 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
         in (" ".join(sentences))
     )
     assert sentences[-1].startswith("FetchSlide-v4, not measured yet: DDPG + HER; DH²; DH² with cloning")
+
+
+def test_the_to_target_table_claims_no_spread_for_a_single_seed():
+    """One finished seed has no standard deviation: the table says "one seed", not "± 0.00"."""
+    from dh2_lite.lessons.to_target_reports import table_to_target_markdown
+
+    def row(seed, heldout):
+        return {
+            "env_id": "FetchPush-v4", "algo": "dh2", "preset": "fast", "seed": seed, "target": 0.99,
+            "steps_cap": 1_000_000, "reached": True, "env_steps_to_target": 136_000,
+            "wall_seconds_to_target": 826.9, "heldout_success": heldout,
+            "report_seeds": [3_000_000, 3_000_100], "machine": "test",
+        }  # fmt: skip
+
+    one = table_to_target_markdown([row(0, 0.89)], "command")
+    assert "| 0.89 | 0.89 (one seed) |" in one and "± 0.00" not in one, one
+    two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)], "command")
+    assert "| 0.89, 0.95 | 0.92 ± 0.03 |" in two, two

@@ -129,7 +129,8 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
             f"{sum(row['reached'] for row in group)} of {len(group)} | "
             f"{_per_seed(group, 'env_steps_to_target', lambda v: f'{v:,}')} | "
             f"{_per_seed(group, 'wall_seconds_to_target', lambda v: f'{v / 60:.1f}')} | "
-            f"{', '.join(f'{value:.2f}' for value in heldout)} | {mean:.2f} ± {std:.2f} |"
+            f"{', '.join(f'{value:.2f}' for value in heldout)} | "
+            f"{f'{mean:.2f} ± {std:.2f}' if len(heldout) > 1 else f'{mean:.2f} (one seed)'} |"
         )
     machines = sorted({row["machine"] for row in rows})
     lines += ["", f"Machine: {'; '.join(machines)}.", f"Command: `{command}`", ""]
