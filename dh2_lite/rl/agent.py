@@ -234,7 +234,7 @@ class DDPGAgent:
         q_of_action = q.detach()  # read by the Q-filter on demonstration rows only
         if demo.any():
             with torch.no_grad():  # the Q-filter's two values, from the same (updated) critic,
-                q_of_action = q_of_action.clone()  # on the rows it reads (a quarter of the batch)
+                q_of_action = q_of_action.clone()  # on the rows it reads (a fifth of a fast batch)
                 q_of_action[demo] = self.critic(x[demo], action[demo])
         actor_loss = functions.dh2_actor_loss(
             q_of_policy, policy_action, action, q_of_action, demo, config.bc_weight, config.q_filter
