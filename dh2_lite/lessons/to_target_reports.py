@@ -73,7 +73,7 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
                 cap = group[0]["steps_cap"]
                 when = (
                     f"not at the paper's {target:.2f} within {cap:,} env steps ({_on_one_core(cap)} of one "
-                    f"idle core) on {len(group)} seeds; best test {best:.2f}"
+                    f"idle core) on {len(group)} seed{'' if len(group) == 1 else 's'}; best test {best:.2f}"
                 )
             sentences.append(f"{env_id}, {name}: {when}; held-out success {_mean(heldout):.2f}{spread}.")
         if missing:
