@@ -279,9 +279,14 @@ def verdicts(groups: dict[tuple, list[dict]]) -> list[str]:
     the seeds that both finished."""
     lines = []
     for env_id, algo, drawn in sorted(groups):
-        base = drawn.split(", ")[0]
-        against = "uniform" if drawn == "prioritised" else base if drawn != base else None
-        if against is None or (env_id, algo, against) not in groups:
+        base = drawn.split(", ")[0]  # the sampling, without a variant's settings
+        if drawn == "prioritised":
+            against = "uniform"
+        elif drawn != base:  # a variant: against the same sampling without its settings
+            against = base
+        else:
+            continue
+        if (env_id, algo, against) not in groups:
             continue
         for measure in ("heldout_success", "lowest_test_after_target"):
             line = _paired(groups[(env_id, algo, drawn)], groups[(env_id, algo, against)], measure)

@@ -257,12 +257,11 @@ class TrainingRun:
             "epsilon": round(self.epsilon, 4),
             "workers": self.workers.world_size,
         }
-        for key in ("mean_q", "critic_loss", "actor_loss", "bc_loss"):
-            row[key] = float(np.mean([log[key] for log in logs])) if logs else math.nan
+        averaged = ["mean_q", "critic_loss", "actor_loss", "bc_loss"]
         if self.demo_buffer is not None:  # the share of demonstration rows the critic rates above μ
-            row["q_filter_share"] = (
-                float(np.mean([log["q_filter_share"] for log in logs])) if logs else math.nan
-            )
+            averaged.append("q_filter_share")
+        for key in averaged:
+            row[key] = float(np.mean([log[key] for log in logs])) if logs else math.nan
         if self.collector is None:
             test: dict[str, float | int] | None
             if self.workers.world_size > 1:  # ranks stop together, at the end of a cycle
