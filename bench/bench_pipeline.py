@@ -8,6 +8,9 @@ change in the machine's load falls on both:
     python bench/bench_pipeline.py throughput --env FetchPickAndPlace-v4 --algo dh2 --seeds 0 1 2
     # success against env steps and minutes, to a success or a time cap, then 100 held-out episodes:
     python bench/bench_pipeline.py curves --env FetchPush-v4 --algo dh2 --minutes 5 --target 0.95
+    # the same to the cap (no early stop): the held-out test then scores the cap's policy
+    python bench/bench_pipeline.py curves --env FetchPickAndPlace-v4 --algo dh2_bc --minutes 2 --to-the-cap \\
+        --set q_filter=false --set bc_weight_half_life=5000
     # what moving a cycle's episodes and an actor through the pipe costs:
     python bench/bench_pipeline.py transfer --env FetchPush-v4
     # the curves' figure (results/pipeline_curves.png), from the records:
@@ -99,9 +102,11 @@ def curves(args) -> list[dict]:
     records = []
     for seed in args.seeds:
         demos = demonstrations(args.env, args.algo, seed)
-        for loop in LOOPS if seed % 2 == 0 else reversed(list(LOOPS)):
+        loops = [loop for loop in LOOPS if loop in args.loops]
+        for loop in loops if seed % 2 == 0 else reversed(loops):
+            stop_at = None if args.to_the_cap else args.target
             result, seconds = one_run(
-                args, seed, loop, demos, seconds=args.minutes * 60, target_success=args.target
+                args, seed, loop, demos, seconds=args.minutes * 60, target_success=stop_at
             )
             reached = next((row for row in result.history if row["success_rate"] >= args.target), None)
             held_out = evaluate(result.agent.act, make_task_env(args.env), 100, HELD_OUT_SEED)
@@ -111,6 +116,7 @@ def curves(args) -> list[dict]:
                     "loop": loop,
                     "seed": seed,
                     "target": args.target,
+                    "stops_at_target": not args.to_the_cap,
                     "minutes_cap": args.minutes,
                     "stopped_because": result.stopped_because,
                     "minutes_to_target": None if reached is None else round(reached["wall_seconds"] / 60, 2),
@@ -215,7 +221,7 @@ def plot(args) -> list[dict]:
     for record in records:
         if record["measure"] == "curves":
             rows = [{"env_steps": s, "wall_seconds": t, "success_rate": y} for s, t, y in record["curve"]]
-            task = f"{record['env']} {record['algo']}"
+            task = " ".join([record["env"], record["algo"], *record["set"]])
             curves_by_task.setdefault(task, {}).setdefault(record["loop"], []).append(rows)
     figure, axes = offscreen_figure(2 * len(curves_by_task), figsize=(5.5 * 2 * len(curves_by_task), 3.6))
     for index, (task, by_loop) in enumerate(sorted(curves_by_task.items())):
@@ -237,6 +243,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=12_000, help="throughput: env steps a run")
     parser.add_argument("--minutes", type=float, default=5.0, help="curves: a run's time cap")
     parser.add_argument("--target", type=float, default=0.9, help="curves: stop at this test success")
+    parser.add_argument(
+        "--to-the-cap",
+        action="store_true",
+        help="curves: train to the time cap, not to the target: the held-out test scores the cap's policy",
+    )
+    parser.add_argument(
+        "--loops", nargs="+", choices=list(LOOPS), default=list(LOOPS), help="curves: which loops"
+    )
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     parser.add_argument("--record", type=Path, default=Path("results/pipeline.jsonl"))
     args = parser.parse_args()

@@ -25,7 +25,9 @@ def add_subcommand(subparsers: argparse._SubParsersAction) -> None:
         "--algo", default="ddpg_her", help=f"one of {', '.join(ALGORITHMS)} (default ddpg_her)"
     )
     train_parser.add_argument("--preset", default="fast", help=f"one of {', '.join(PRESETS)} (default fast)")
-    train_parser.add_argument("--demos", type=path_argument, help="demonstration file (.npz) for --algo dh2")
+    train_parser.add_argument(
+        "--demos", type=path_argument, help="demonstration file (.npz) for --algo dh2 or dh2_bc"
+    )
     budget = train_parser.add_mutually_exclusive_group()
     budget.add_argument("--seconds", type=float, help="wall-clock budget of the whole run")
     budget.add_argument("--steps", type=int, help="environment-step budget of the whole run")

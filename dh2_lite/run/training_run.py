@@ -123,7 +123,8 @@ class TrainingRun:
             demos = request.demos
             if not isinstance(demos, Demonstrations):
                 raise UserError(
-                    "[[algo dh2]] needs demonstrations: pass the request through TrainRequest.check"
+                    f"[[algo {request.algo}]] needs demonstrations: "
+                    "pass the request through TrainRequest.check"
                 )
             check_dimensions(demos, dims, where=f"the demonstrations of {demos.env_id}")
             demo_k = config.her_k if config.demo_her else 0.0
