@@ -102,7 +102,7 @@ import os
 # Smoke mode shrinks every budget so the notebook runs in seconds (CI sets DH2_SMOKE=1).
 SMOKE = os.environ.get("DH2_SMOKE", "0") == "1"
 # False for class: watch the shipped policies and read the shipped Table 1 (under a minute).
-# True for homework: train DH² and its baseline live with your own functions (about 8 minutes).
+# True for homework: train DH² and its baseline live with your own functions (about 11 minutes).
 TRAIN = False
 
 # %%

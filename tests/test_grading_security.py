@@ -41,7 +41,7 @@ from dh2_lite.course import report_channel
 from dh2_lite.course.grading import EXERCISE_WEIGHTS
 from dh2_lite.course.implementation import GRADED_FUNCTIONS, library_function
 from dh2_lite.course.reference_check import is_reference
-from dh2_lite.course.sandbox import NO_SANDBOX_NOTE, bwrap_path
+from dh2_lite.course.sandbox import NO_SANDBOX_NOTE, bwrap_path, run_contained, stop_signals_raise
 
 ROOT = Path(__file__).resolve().parent.parent
 GRADING = ROOT / "tests" / "grading"
@@ -302,6 +302,24 @@ def test_stopping_grade_stops_the_students_code(tmp_path, how):
     process.wait(timeout=30)
     time.sleep(0.5)
     assert marked_processes(mark) == [], "the student's code outlived grade"
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_stop_whose_raise_is_lost_in_a_finalizer_still_stops_the_students_process(tmp_path):
+    """Ctrl-C raises where the grader happens to be; in a finalizer (``Popen.__del__`` of the bwrap
+    probe, seen under load) the raise is printed as ignored and lost. The stop must still end the
+    student's process at once and reach the caller."""
+
+    class StoppedInItsFinalizer:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)  # the handler's KeyboardInterrupt dies here
+
+    hanging = [sys.executable, "-c", "import time; time.sleep(60)"]
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt), stop_signals_raise():
+        StoppedInItsFinalizer()
+        run_contained(hanging, tmp_path, dict(os.environ), timeout_s=120)
+    assert time.monotonic() - started < 20, "the student's process ran on after the stop"
 
 
 def test_the_report_channel_names_forgeries():

@@ -48,9 +48,10 @@ from dh2_lite.course.sandbox import (
     NO_SANDBOX_NOTE,
     SANDBOX_TMP,
     bwrap_path,
+    raise_if_stopped,
     run_contained,
     sandboxed,
-    terminate_raises,
+    stop_signals_raise,
 )
 from dh2_lite.errors import UserError, first_line
 
@@ -229,7 +230,6 @@ def grade(
         originals = TestFiles.read(grading_dir(), extra)
     wanted = exercises or available_exercises()
     scores = {exercise: ExerciseScore() for exercise in wanted}
-    bwrap = bwrap_path()
     environment = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", MPLCONFIGDIR="/tmp/dh2-grade-mpl")
     environment.pop(ALLOW_REFERENCE_ENV, None)
     environment["DH2_IMPL"] = str(folder)
@@ -237,7 +237,8 @@ def grade(
         environment[CHECK_REFERENCE_ENV] = "1"
     deadline = None if process_timeout_s is None else time.monotonic() + process_timeout_s
     problems: list[str] = []
-    with tempfile.TemporaryDirectory(prefix="dh2-grade-") as scratch_name, terminate_raises():
+    with stop_signals_raise(), tempfile.TemporaryDirectory(prefix="dh2-grade-") as scratch_name:
+        bwrap = bwrap_path()  # inside: its probe is a process, and a stop that comes during it counts
         scratch = Path(scratch_name)
         before = originals.write_copy(scratch / "tests")
         (scratch / "pytest.ini").write_text("[pytest]\n")
@@ -348,21 +349,23 @@ def grade_class(
     folders = student_folders(class_dir)
     _check_exercises(exercises)
     originals = TestFiles.read(grading_dir(), _check_extra_tests(extra_tests))
-    if bwrap_path() is None:
-        print(NO_SANDBOX_NOTE, file=sys.stderr, flush=True)
     reports: dict[str, GradeReport] = {}
-    for number, folder in enumerate(folders, start=1):
-        if progress:
-            print(f"[{number}/{len(folders)}] grading {folder.name}", file=sys.stderr, flush=True)
-        reports[folder.name] = grade(
-            exercises,
-            folder,
-            timeout_s,
-            extra_tests=extra_tests,
-            process_timeout_s=student_timeout_s,
-            allow_reference=allow_reference,
-            originals=originals,
-        )
+    with stop_signals_raise():  # one Ctrl-C stops the class, between two students too
+        if bwrap_path() is None:
+            print(NO_SANDBOX_NOTE, file=sys.stderr, flush=True)
+        for number, folder in enumerate(folders, start=1):
+            if progress:
+                print(f"[{number}/{len(folders)}] grading {folder.name}", file=sys.stderr, flush=True)
+            raise_if_stopped()
+            reports[folder.name] = grade(
+                exercises,
+                folder,
+                timeout_s,
+                extra_tests=extra_tests,
+                process_timeout_s=student_timeout_s,
+                allow_reference=allow_reference,
+                originals=originals,
+            )
     return reports
 
 

@@ -110,21 +110,60 @@ class _TerminateRequested(SystemExit):
     """SIGTERM, raised where the grader waits, so it kills the student's process group before leaving."""
 
 
+@dataclass
+class _StopRequest:
+    """The stop signal received while grading (``None`` until one is) and the group running now."""
+
+    signum: int | None = None
+    group: int | None = None
+    handling: bool = False
+
+
+_STOP = _StopRequest()
+
+
+def _raise_stop(signum: int) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise _TerminateRequested(128 + signum)
+
+
+def raise_if_stopped() -> None:
+    """Raise the stop that a signal asked for, if one did (see ``stop_signals_raise``)."""
+    if _STOP.signum is not None:
+        _raise_stop(_STOP.signum)
+
+
 @contextmanager
-def terminate_raises() -> Iterator[None]:
-    """While inside, SIGTERM raises ``SystemExit(143)`` (in the main thread), so ``finally`` blocks run."""
-    if threading.current_thread() is not threading.main_thread():
+def stop_signals_raise() -> Iterator[None]:
+    """While inside, Ctrl-C raises ``KeyboardInterrupt`` and SIGTERM ``SystemExit(143)`` (in the main
+    thread), so ``finally`` blocks run; and either kills the running student's process group at once.
+
+    Why kill in the handler: the raise lands wherever the main thread is, and one that lands in a
+    finalizer (``Popen.__del__`` of an earlier, finished process) is printed as "Exception ignored"
+    and lost. ``grade`` then waited for a hanging student's process until its time limit
+    (``tests/test_grading_security.py``, under load). With the group gone the wait ends at once, and
+    ``run_contained`` raises the lost stop (``raise_if_stopped``). Nested, the outermost one handles.
+    """
+    if threading.current_thread() is not threading.main_thread() or _STOP.handling:
         yield
         return
 
     def handler(signum, frame):
-        raise _TerminateRequested(128 + signum)
+        _STOP.signum = signum
+        if _STOP.group is not None:
+            kill_group(_STOP.group)
+        _raise_stop(signum)
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {signum: signal.signal(signum, handler) for signum in (signal.SIGINT, signal.SIGTERM)}
+    _STOP.handling = True
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, before in previous.items():
+            signal.signal(signum, before)
+        _STOP.signum = _STOP.group = None
+        _STOP.handling = False
 
 
 def kill_group(pid: int) -> None:
@@ -156,7 +195,7 @@ def run_contained(
     """Run ``command`` in its own process group with a report pipe; kill all it started when it ends.
 
     ``timeout_s`` bounds it (``returncode`` is then ``None``); Ctrl-C and SIGTERM
-    (under ``terminate_raises``) kill the group and propagate.
+    (under ``stop_signals_raise``) kill the group and propagate.
     """
     read_end, write_end = os.pipe()
     token = secrets.token_hex(16)
@@ -182,6 +221,9 @@ def run_contained(
             errors="replace",
             start_new_session=True,
         )
+        _STOP.group = process.pid
+        if _STOP.signum is not None:  # the signal came before the group was known
+            kill_group(process.pid)
         os.close(write_end)
         write_end = -1
         try:
@@ -192,6 +234,7 @@ def run_contained(
             output, _ = process.communicate()
             returncode = None
     finally:
+        _STOP.group = None
         if write_end >= 0:
             os.close(write_end)
         if process is not None:
@@ -207,4 +250,5 @@ def run_contained(
             reader.join(timeout=0.2)
         if not reader.is_alive():
             os.close(read_end)
+    raise_if_stopped()  # a stop whose raise was lost: the group is gone, the stop is not
     return Finished(returncode, output or "", b"".join(chunks))
