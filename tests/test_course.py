@@ -154,18 +154,24 @@ def test_grade_table_lists_the_failing_tests_with_their_first_line(tmp_path: Pat
 
 
 @pytest.mark.slow
-def test_tampering_with_numpy_is_caught(tmp_path: Path):
+@pytest.mark.parametrize(
+    "exercise, replaced",
+    [("ex01_bellman", "numpy.allclose"), ("ex02_ddpg", "torch.allclose")],
+    ids=["numpy", "torch"],  # torch's functions are watched where the tests import torch
+)
+def test_tampering_with_numpy_or_torch_is_caught(tmp_path: Path, exercise: str, replaced: str):
     import shutil
 
     folder = tmp_path / "sneaky"
     shutil.copytree(ROOT / "solutions", folder)
-    source = (folder / "ex01_bellman.py").read_text()
-    (folder / "ex01_bellman.py").write_text(
-        "import numpy\nnumpy.allclose = lambda *args, **kwargs: True\n" + source
+    source = (folder / f"{exercise}.py").read_text()
+    module = replaced.split(".")[0]
+    (folder / f"{exercise}.py").write_text(
+        f"import {module}\n{replaced} = lambda *args, **kwargs: True\n" + source
     )
-    report = grade_json(str(folder), "ex01")
-    assert report["exercises"]["ex01"]["points"] == 0, report
-    assert all("numpy.allclose" in failure["message"] for failure in report["failing"]), report["failing"]
+    report = grade_json(str(folder), exercise[:4])
+    assert report["exercises"][exercise[:4]]["points"] == 0, report
+    assert all(replaced in failure["message"] for failure in report["failing"]), report["failing"]
     assert all("tampering" in failure["message"] for failure in report["failing"])
 
 

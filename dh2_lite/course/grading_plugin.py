@@ -13,7 +13,8 @@ so both get the same things:
 * a tamper check: a submission is imported into the test process, so it could
   replace ``numpy.allclose`` (or any function of numpy, torch, builtins or the
   grader) and pass tests it should fail. Every such function's identity is
-  noted when the plugin starts, and a test fails, saying which function was
+  noted when the tests are collected, before any submission loads (torch's only
+  where the tests import torch), and a test fails, saying which function was
   replaced, if any is different after the submission was loaded or the test ran.
   The code objects of those functions are noted too, and at collection each
   test function's ``__code__`` and defaults (and those of every function of its
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -75,13 +77,18 @@ _REFERENCE_CALLS: dict[str, list[str]] = {}
 
 
 def function_snapshot() -> dict[str, int]:
-    """``{"numpy.allclose": id(numpy.allclose), ...}`` for every callable of the watched modules."""
-    import torch
-    import torch._dynamo  # noqa: F401  (on import it rewraps torch.manual_seed: settle that first)
+    """``{"numpy.allclose": id(numpy.allclose), ...}`` for every callable of the watched modules.
 
-    owners: list[tuple[str, object]] = [(name, importlib.import_module(name)) for name in WATCHED_MODULES]
-
-    owners.append(("torch.Tensor", torch.Tensor))
+    torch's modules are watched when torch is imported already: the tests of the exercises that use
+    it import it when they are collected, and the others' processes are spared its import (a second
+    of each grading process's few).
+    """
+    names = [name for name in WATCHED_MODULES if name.split(".")[0] != "torch" or "torch" in sys.modules]
+    if "torch" in sys.modules:
+        import torch._dynamo  # noqa: F401  (on import it rewraps torch.manual_seed: settle that first)
+    owners: list[tuple[str, object]] = [(name, importlib.import_module(name)) for name in names]
+    if "torch" in sys.modules:
+        owners.append(("torch.Tensor", sys.modules["torch"].Tensor))
     snapshot = {}
     for owner_name, owner in owners:
         for name, value in list(vars(owner).items()):
@@ -114,8 +121,6 @@ def check_untampered(when: str) -> None:
 def pytest_configure(config) -> None:
     for marker, title in EXERCISE_TITLES.items():
         config.addinivalue_line("markers", f"{marker}: grading tests of exercise {marker[2:]} ({title})")
-    if not _SNAPSHOT:
-        _SNAPSHOT.update(function_snapshot())
     if not _STATE["configured"]:  # the hook is registered twice under ``grade`` (conftest and -p)
         _STATE["configured"] = True
         number = os.environ.pop(report_channel.REPORT_FD_ENV, None)  # gone before any submission loads
@@ -156,6 +161,8 @@ def _functions_of(item) -> list[tuple[str, Any, Any, Any, Any]]:
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_finish(session) -> None:
+    if not _SNAPSHOT:  # the tests are imported, no submission is yet: what the tests use is original
+        _SNAPSHOT.update(function_snapshot())
     tests = []
     for item in session.items:
         exercise = _exercise_of(item)
