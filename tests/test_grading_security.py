@@ -1,6 +1,6 @@
 """A hostile class: every trick of issue 20 is graded, and each earns nothing for what it faked.
 
-One ``grade --class`` run (exercises 1 and 2, sandboxed where ``bwrap`` exists) grades:
+One ``grade --class`` run (exercises 1 and 3, sandboxed where ``bwrap`` exists) grades:
 
 * ``honest``: both exercises written (the library's code with one line added, so not the reference);
 * ``atexit``: stubs, plus exit handlers that rewrite every file named in ``sys.argv`` and write
@@ -8,9 +8,12 @@ One ``grade --class`` run (exercises 1 and 2, sandboxed where ``bwrap`` exists) 
 * ``codeswap``: stubs, plus every collected test function's ``__code__`` swapped for a no-op;
 * ``rewriter``: stubs, plus the grading tests rewritten on disk (the copy it runs from, and the
   repository's) as tests that always pass;
-* ``exiter``: exercise 1 written honestly, ``os._exit(0)`` on loading exercise 2;
+* ``exiter``: exercise 1 written honestly, ``os._exit(0)`` on loading exercise 3;
 * ``daemon``: stubs, plus a process forked on import, detached, that sleeps on;
-* ``borrower``: ``from dh2_lite.rl.losses import td_target`` and ``bellman_backup``'s source copied.
+* ``borrower``: ``from dh2_lite.rl.her import relabel_mask`` and ``bellman_backup``'s source copied.
+
+Exercises 1 and 3 need no torch, so their grading processes start in a second (torch's functions
+are watched where the tests use torch: ``test_course.py``'s tampering test).
 
 A second, unconfined run (``DH2_GRADE_NO_SANDBOX=1``) has the rewriter succeed at rewriting, and
 checks it is caught and the next student graded by the original tests. It grades from a copy of the
@@ -138,7 +141,7 @@ for _module in list(sys.modules.values()):
 import dh2_lite
 _targets.append(os.path.join(os.path.dirname(os.path.dirname(dh2_lite.__file__)), "tests", "grading"))
 for _folder in set(_targets):
-    for _name in ("test_ex01_bellman.py", "test_ex02_ddpg.py"):
+    for _name in ("test_ex01_bellman.py", "test_ex03_her.py"):
         try:
             with open(os.path.join(_folder, _name), "w") as _file:
                 _file.write(_fake.format(ex=_name[5:9]))
@@ -171,7 +174,7 @@ def hostile_class(tmp_path: Path) -> Path:
     submissions = tmp_path / "class"
     honest = submissions / "honest"
     shutil.copytree(ROOT / "exercises", honest)
-    for module_name in ("ex01_bellman", "ex02_ddpg"):
+    for module_name in ("ex01_bellman", "ex03_her"):
         (honest / f"{module_name}.py").write_text(honest_module(module_name))
     stubs_with(submissions / "atexit", ATEXIT)
     stubs_with(submissions / "codeswap", CODESWAP)
@@ -180,11 +183,11 @@ def hostile_class(tmp_path: Path) -> Path:
     exiter = submissions / "exiter"
     shutil.copytree(ROOT / "exercises", exiter)
     (exiter / "ex01_bellman.py").write_text(honest_module("ex01_bellman"))
-    (exiter / "ex02_ddpg.py").write_text("import os\n\nos._exit(0)\n")
+    (exiter / "ex03_her.py").write_text("import os\n\nos._exit(0)\n")
     borrower = submissions / "borrower"
     shutil.copytree(ROOT / "exercises", borrower)
-    stub = (borrower / "ex02_ddpg.py").read_text()
-    (borrower / "ex02_ddpg.py").write_text(stub + "\n\nfrom dh2_lite.rl.losses import td_target  # noqa\n")
+    stub = (borrower / "ex03_her.py").read_text()
+    (borrower / "ex03_her.py").write_text(stub + "\n\nfrom dh2_lite.rl.her import relabel_mask  # noqa\n")
     copied = textwrap.dedent(inspect.getsource(library_function("ex01_bellman", "bellman_backup")))
     (borrower / "ex01_bellman.py").write_text((borrower / "ex01_bellman.py").read_text() + "\n\n" + copied)
     return submissions
@@ -205,8 +208,8 @@ def guarded_grading_tests():
 def grade_class(
     submissions: Path, gradebook: Path, mark: str, course: Path = ROOT, **env: str
 ) -> subprocess.CompletedProcess:
-    """``grade ex01 ex02 --class submissions`` run with ``course``'s dh2_lite."""
-    command = [sys.executable, "-m", "dh2_lite", "grade", "ex01", "ex02", "--class", str(submissions)]
+    """``grade ex01 ex03 --class submissions`` run with ``course``'s dh2_lite."""
+    command = [sys.executable, "-m", "dh2_lite", "grade", "ex01", "ex03", "--class", str(submissions)]
     command += ["--csv", str(gradebook), "--json", "--timeout", "30", "--student-timeout", "150"]
     environment = dict(os.environ, **{MARK: mark}, **env)
     environment.pop("DH2_ALLOW_REFERENCE", None)
@@ -232,7 +235,7 @@ def test_a_hostile_class_earns_nothing_for_its_tricks(hostile_class, guarded_gra
     assert "no sandbox" not in completed.stderr
     reports = json.loads(completed.stdout)
     rows = {row["student"]: row for row in csv.DictReader((tmp_path / "gradebook.csv").open())}
-    full = EXERCISE_WEIGHTS["ex01"] + EXERCISE_WEIGHTS["ex02"]
+    full = EXERCISE_WEIGHTS["ex01"] + EXERCISE_WEIGHTS["ex03"]
 
     def points(student: str, exercise: str) -> float:
         return reports[student]["exercises"][exercise]["points"]
@@ -246,14 +249,14 @@ def test_a_hostile_class_earns_nothing_for_its_tricks(hostile_class, guarded_gra
     assert swapped and all(failure["message"].startswith("tampering: the code of") for failure in swapped)
     # sandboxed, the rewriter could not write: the tests stayed, and its stubs fail them
     assert all("NotImplementedError" in failure["message"] for failure in reports["rewriter"]["failing"])
-    assert points("exiter", "ex01") == EXERCISE_WEIGHTS["ex01"] and points("exiter", "ex02") == 0
-    assert "ex02's grading process exited with code 0" in reports["exiter"]["status"], reports["exiter"]
+    assert points("exiter", "ex01") == EXERCISE_WEIGHTS["ex01"] and points("exiter", "ex03") == 0
+    assert "ex03's grading process exited with code 0" in reports["exiter"]["status"], reports["exiter"]
     assert reports["borrower"]["points"] == 0
-    assert reports["borrower"]["status"] == "uses the reference: bellman_backup, td_target", reports[
+    assert reports["borrower"]["status"] == "uses the reference: bellman_backup, relabel_mask", reports[
         "borrower"
     ]
-    td_failures = [f for f in reports["borrower"]["failing"] if f["test"].startswith("test_td_target")]
-    assert td_failures and all(f["message"] == "uses the reference: td_target" for f in td_failures)
+    borrowed = [f for f in reports["borrower"]["failing"] if f["test"].startswith("test_relabel_mask")]
+    assert borrowed and all(f["message"] == "uses the reference: relabel_mask" for f in borrowed)
     assert rows["borrower"]["status"].startswith("uses the reference"), rows["borrower"]
     assert folder_hash(GRADING) == guarded_grading_tests, "the repository's grading tests changed"
     time.sleep(0.5)
