@@ -210,9 +210,9 @@ def test_grade_class_full_marks_zero_and_a_timed_out_row(tmp_path: Path):
             "--csv",
             str(gradebook),
             "--timeout",
-            "5",  # each of cy's tests would hang 5 s: 8 tests, far past the student's limit
+            "3",  # each of cy's tests would hang 3 s: 8 tests, far past the student's limit
             "--student-timeout",
-            "12",  # ada's and bob's grading of ex01 (about 4 s each) fits in it; cy's hanging tests do not
+            "8",  # ada's and bob's grading of ex01 (about 1 s each: no torch) fits in it; cy's does not
         ],
         cwd=ROOT,
         capture_output=True,
