@@ -26,10 +26,38 @@ def pytest_addoption(parser) -> None:
 
 
 # ----- What several test modules need, built once per test session (per xdist worker). -----
+import json  # noqa: E402
 import shutil  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def once_per_run(tmp_path_factory) -> Callable[[str, Callable[[], dict]], dict]:
+    """``once_per_run(name, compute)``: ``compute()``'s result (JSON), computed by the first xdist
+    worker that asks, read from a file by the others.
+
+    pytest-xdist's documented way: a file lock in the folder the run's workers share. For what
+    costs seconds of subprocesses (a whole grading run), so that two workers do not both pay.
+    Without xdist it is computed at once: the folder above a lone session is shared by every run.
+    """
+
+    def once(name: str, compute: Callable[[], dict]) -> dict:
+        if os.environ.get("PYTEST_XDIST_WORKER") is None:
+            return compute()
+        from filelock import FileLock
+
+        path = tmp_path_factory.getbasetemp().parent / f"{name}.json"
+        with FileLock(f"{path}.lock"):
+            if path.is_file():
+                return json.loads(path.read_text())
+            result = compute()
+            path.write_text(json.dumps(result))
+            return result
+
+    return once
 
 
 @pytest.fixture(scope="session")

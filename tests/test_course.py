@@ -82,9 +82,9 @@ def grade_json(impl: str, *extra: str) -> dict:
 
 
 @pytest.fixture(scope="session")
-def solutions_report() -> dict:
-    """``grade --impl solutions --json``, run once for the tests that read it."""
-    return grade_json("solutions")
+def solutions_report(once_per_run) -> dict:
+    """``grade --impl solutions --json``, run once for the tests that read it (on any worker)."""
+    return once_per_run("solutions_report", lambda: grade_json("solutions"))
 
 
 @pytest.fixture(scope="session")
@@ -100,10 +100,13 @@ def instructor_tests(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def exercises_report(instructor_tests) -> dict:
+def exercises_report(once_per_run, instructor_tests) -> dict:
     """``grade --impl exercises --json --verbose --tests DIR`` (the untouched stubs, and one
     instructor's test), run once for the tests that read it."""
-    return grade_json("exercises", "--verbose", "--tests", str(instructor_tests))
+    return once_per_run(
+        "exercises_report",
+        lambda: grade_json("exercises", "--verbose", "--tests", str(instructor_tests)),
+    )
 
 
 @pytest.mark.slow
