@@ -18,11 +18,17 @@ import torch
 @contextlib.contextmanager
 def seeded_torch(seed: int, threads: int) -> Iterator[None]:
     """Within the block, torch's CPU generator starts at ``seed`` and torch uses ``threads`` threads."""
-    threads_before = torch.get_num_threads()
-    with torch.random.fork_rng(devices=[]):
+    with torch.random.fork_rng(devices=[]), torch_threads(threads):
         torch.manual_seed(seed)
-        torch.set_num_threads(threads)
-        try:
-            yield
-        finally:
-            torch.set_num_threads(threads_before)
+        yield
+
+
+@contextlib.contextmanager
+def torch_threads(threads: int) -> Iterator[None]:
+    """Within the block torch uses ``threads`` threads; the count before is restored afterwards."""
+    threads_before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads_before)

@@ -102,3 +102,23 @@ def test_evaluate_a_scripted_expert(reach_env):
     }
     assert result["success_rate"] == 1.0 == success_rate("FetchReach-v4", episodes=10, seed=1000)
     assert -50.0 < result["mean_return"] < 0.0
+
+
+def test_evaluation_plays_with_one_torch_thread_and_gives_the_count_back(reach_env):
+    """A policy acts on one observation at a time: a second thread only waits for a busy core."""
+    import torch
+
+    seen = []
+
+    def policy(observation):
+        seen.append(torch.get_num_threads())
+        return np.zeros(reach_env.action_space.shape)
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        evaluate(policy, reach_env, 2, seed=0)
+        assert set(seen) == {1}, seen
+        assert torch.get_num_threads() == 2, "the caller's thread count was not given back"
+    finally:
+        torch.set_num_threads(before)

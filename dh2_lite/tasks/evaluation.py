@@ -32,12 +32,19 @@ def evaluate_unless_stopped(
 
     A training run's test can be long (``eval_episodes`` up to 10,000 is minutes), and a
     signal must not wait for it: the run then stops without this test's row.
+
+    The episodes run with one torch thread: a policy acts on one observation at a time, and a
+    second thread only waits for a core, which on a busy laptop made the test several times
+    slower (``docs/results.md``, "Tests with one thread").
     """
+    from dh2_lite.torch_scope import torch_threads  # here: the module itself needs no torch
+
     played = []
-    for i in range(episodes):
-        if stopped():
-            return None
-        played.append(run_episode(env, policy, seed + i))
+    with torch_threads(1):
+        for i in range(episodes):
+            if stopped():
+                return None
+            played.append(run_episode(env, policy, seed + i))
     return evaluation_summary(played, seed)
 
 
