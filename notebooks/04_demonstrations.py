@@ -264,7 +264,8 @@ _ = widgets.interact(
 # (Rajeswaran et al. 2018) schedules its own. Over the same three seeds it scored 0.97 on FetchPush's
 # held-out episodes (0.91 with the filter) and 0.99 on PickAndPlace's (0.96), and reached 0.9 soonest
 # on both. PickAndPlace still dipped, to 0.45–0.70, less deep than with the filter
-# (`docs/results.md`, a falling cloning weight). It is not the default until FetchSlide is measured.
+# (`docs/results.md`, a falling cloning weight). On FetchSlide it made no difference (0.32 held-out
+# with either, three seeds), so `dh2_bc` stays Nair et al.'s method, which its name says.
 
 # %%
 import torch

@@ -321,7 +321,8 @@ for at, share in filter_shares:
 # `bc_weight`), every demonstration is cloned while the critic is young, and the critic takes over
 # as the weight falls: 0.97 held-out on FetchPush and 0.99 on PickAndPlace over three seeds, the highest
 # of the three settings on both (on PickAndPlace within seed noise of the filter off at λ = 100), though
-# PickAndPlace still dipped to 0.45–0.70 (`docs/results.md`, a falling cloning weight).
+# PickAndPlace still dipped to 0.45–0.70, and on FetchSlide it was level with the filter (0.32
+# held-out with either; `docs/results.md`, a falling cloning weight).
 #
 # ## The normalisers
 #
