@@ -186,8 +186,9 @@ show_video(frames, fps=15)
 # the block. Point at the cameras and **hold a key**: the arrows move the gripper over the
 # table (in the close-up's view), `w`/`s` up and down, `o`/`c` open and close the fingers,
 # space waits. A tap is one step; holding moves the arm at the control rate (25 steps a
-# second). The buttons do the same, one step per click. Under the cameras: the step count,
-# the distance from the block to the goal, and whether the goal is reached.
+# second). The buttons do the same, one step per click ("open" and "close" for the fingers).
+# Under the cameras: the step count, the distance from the block to the goal, whether the goal
+# is reached, and whether the fingers are open.
 #
 # A pick and place: hover above the block, open, go down around it, close (hold `c` a
 # moment), lift and carry it to the red goal, and wait there. "finish" keeps the episode

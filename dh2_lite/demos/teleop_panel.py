@@ -43,8 +43,11 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
     Each motion button (and each key, ``dh2_lite.demos.teleop_keys``) takes one step
     moving the gripper by ``size`` (the slider, as a fraction of 5 cm) along
     that axis; holding a key keeps stepping at the control rate. "wait" takes
-    a step without moving. The fingers follow the fingers slider (-1 closed,
-    1 open) on every step; the o/c keys set it. "finish" keeps the episode
+    a step without moving. "open" and "close" (and the o/c keys) set the fingers
+    (1 open, -1 closed) for every step from then on and take one step. Buttons, not
+    a slider: a click is one message, sent in order with the motion clicks, while a
+    slider's last value can be held back while the kernel is busy and arrive after
+    the click that should have used it (jupyter-widgets/ipywidgets#1382). "finish" keeps the episode
     (padded to T steps), "discard" drops it, "save" appends the kept episodes
     to the file named in the box.
 
@@ -67,7 +70,7 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
     message = widgets.HTML()
     message.add_class("dh2-teleop-message")
     size = widgets.FloatSlider(value=0.5, min=0.1, max=1.0, step=0.1, description="step size")
-    fingers = widgets.FloatSlider(value=1.0, min=-1.0, max=1.0, step=0.1, description="fingers")
+    fingers = {"command": 1.0}  # open; what every step sends, until "close" (or c) changes it
     file_box = widgets.Text(value=str(path), description="file")
 
     def refresh(note: str = "") -> None:
@@ -77,7 +80,8 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
         colour = "green" if recorder.is_success else "black"
         status.value = (
             f"<span style='color:{colour}'>{text}</span><br>episode seed {recorder.seed} &middot; "
-            f"kept {len(recorder.finished)} unsaved episode(s)"
+            f"kept {len(recorder.finished)} unsaved episode(s) &middot; "
+            f"fingers {'open' if fingers['command'] > 0 else 'closed'}"
         )
         message.value = note
 
@@ -102,12 +106,19 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
             refresh(f"all {recorder.horizon} steps taken: press 'finish' to keep the episode or 'discard'")
             return False
         s = size.value if scale is None else scale
-        recorder.step(dx * s, dy * s, dz * s, fingers.value)
+        recorder.step(dx * s, dy * s, dz * s, fingers["command"])
         refresh()
         return True
 
     def mover(dx: float, dy: float, dz: float):
         return lambda _button: take_step(dx, dy, dz)
+
+    def fingers_to(command: float):
+        def set_and_step(_button) -> None:
+            fingers["command"] = command
+            take_step(0, 0, 0)
+
+        return set_and_step
 
     def button(label: str, handler, tooltip: str = "") -> widgets.Button:
         b = widgets.Button(description=label, tooltip=tooltip, layout=widgets.Layout(width="80px"))
@@ -146,7 +157,7 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
         if pressed is None or pressed == FAST_KEY:
             return
         if pressed in FINGER_KEYS:
-            fingers.value = FINGER_KEYS[pressed]
+            fingers["command"] = FINGER_KEYS[pressed]
         if key_step():  # a tap is one step, at once
             loop.start()
 
@@ -166,10 +177,23 @@ def teleop_widget(recorder: TeleopRecorder, path: str = "my_demos.npz"):
     controls = widgets.HBox(
         [button("finish", on_finish), button("discard", on_discard), button("save", on_save), file_box]
     )
+    finger_buttons = widgets.HBox(
+        [
+            button("open", fingers_to(1.0), "open the fingers, one step (o)"),
+            button("close", fingers_to(-1.0), "close the fingers, one step (c)"),
+        ]
+    )
     help_text = widgets.HTML(KEY_HELP if keyboard is not None else _NO_KEYBOARD)
     refresh()
     panel = widgets.VBox(
-        [cameras, status, message, help_text, widgets.HBox([moves, widgets.VBox([size, fingers])]), controls]
+        [
+            cameras,
+            status,
+            message,
+            help_text,
+            widgets.HBox([moves, widgets.VBox([size, finger_buttons])]),
+            controls,
+        ]
     )
     panel.add_class("dh2-teleop")
     panel._dh2_keyboard = keyboard  # keep the event widget alive with the panel

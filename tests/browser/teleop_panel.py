@@ -70,6 +70,10 @@ class TeleopPanel:
     def message(self) -> str:
         return self.root.locator(".dh2-teleop-message").inner_text()
 
+    def status(self) -> str:
+        """The whole status text: the feedback line, the episode's seed, the fingers."""
+        return self.root.locator(".dh2-teleop-status").inner_text()
+
     def image_bytes(self, which: str = "overview") -> str:
         """The ``src`` of a camera image (a data URL, or a blob URL that changes with the bytes)."""
         return self.root.locator(f".dh2-teleop-{which}").get_attribute("src") or ""
@@ -189,7 +193,7 @@ def pick_and_place(panel: TeleopPanel) -> PanelFeedback:
         panel.tap("c")
     time.sleep(REACTION_S)
     # Lift it clear of the table, go to the goal's height, over the goal, and check the height again
-    # (the fingers keep squeezing: the fingers slider stays closed).
+    # (the fingers keep squeezing: "c" is kept until "o").
     panel.tap("w")
     panel.tap("w")
     for axis in (2, 1, 0, 2):

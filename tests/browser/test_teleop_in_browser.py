@@ -19,7 +19,7 @@ from teleop_panel import TeleopPanel, pick_and_place
 
 from dh2_lite.demos.demo_file import load_demonstrations
 
-BUTTONS = ["+y", "+x", "up", "-y", "-x", "down", "wait", "finish", "discard", "save"]
+BUTTONS = ["+y", "+x", "up", "-y", "-x", "down", "wait", "open", "close", "finish", "discard", "save"]
 SAVED = "course_outputs/my_demos.npz"  # the lesson's file, relative to the course folder
 
 
@@ -60,17 +60,12 @@ def test_panel_renders_and_its_buttons_move_the_arm_and_save(lesson_04, course_d
     panel.click("down")
     screenshots.take(panel.page, "lesson04_after_two_clicks")
 
-    # The fingers: the slider moved to -1 (closed) with the arrow key, then one "wait" step records it.
-    slider = panel.root.locator(".widget-slider", has_text="fingers")
-    readout = slider.locator(".widget-readout")
-    slider.locator(".noUi-handle").focus()
-    for _ in range(20):  # 20 steps of 0.1, from 1 to -1
-        panel.page.keyboard.press("ArrowLeft")
-    # ipywidgets writes a real minus sign (U+2212).
-    wait_for(lambda: readout.inner_text().strip() == "\u22121.00", 10, "the fingers slider to read -1.00")
+    # The fingers: "close" takes one step with them closing, and keeps them closed.
+    assert "fingers open" in panel.status()
     before_closing = image_bytes(panel, "close-up")
-    panel.click("wait")
+    panel.click("close")
     wait_for(lambda: image_bytes(panel, "close-up") != before_closing, 10, "the close-up to show the fingers")
+    assert "fingers closed" in panel.status()
 
     panel.click("finish", changed=lambda: "kept the episode" in panel.message())
     panel.click("save", changed=lambda: "saved:" in panel.message())
@@ -79,7 +74,7 @@ def test_panel_renders_and_its_buttons_move_the_arm_and_save(lesson_04, course_d
     demos = load_demonstrations(course_dir / SAVED, env_id="FetchPickAndPlace-v4")
     assert demos.num_episodes == 1 and demos.source.tolist() == ["human"]
     assert demos.action.shape == (1, 50, 4)
-    # The step size is 0.5 and the fingers start open (1): +x, down, then wait with the fingers closed.
+    # The step size is 0.5 and the fingers start open (1): +x, down, then a step closing them.
     assert np.allclose(demos.action[0, :3], [[0.5, 0, 0, 1], [0, 0, -0.5, 1], [0, 0, 0, -1]])
     assert np.all(demos.action[0, 3:] == 0)  # padded with "hold"
 
