@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import shutil
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -72,20 +73,39 @@ def pair_difference(source: Path) -> str | None:
     return None
 
 
+SLOW_PHASE_S = 30
+"""A kernel's start, a cell, or the end after the last cell that takes longer is named in a warning."""
+
+
 def run_in_smoke_mode(notebook, working_dir: Path, monkeypatch) -> float:
-    """Execute ``notebook`` in place (outputs filled in) in smoke mode; return the seconds it took."""
+    """Execute ``notebook`` in place (outputs filled in) in smoke mode; return the seconds it took.
+
+    A phase slower than ``SLOW_PHASE_S`` is named in a warning (pytest lists warnings of passing
+    tests too): once in a while one run of lesson 01 takes two minutes instead of seconds inside
+    the whole suite, and never alone, and this says where the time goes.
+    """
     monkeypatch.setenv("DH2_SMOKE", "1")
     monkeypatch.setenv("DH2_IMPL", "solutions")
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    marks = [("start", time.perf_counter())]
+
+    def mark(label: str):
+        return lambda **event: marks.append((label.format(**event), time.perf_counter()))
+
     client = nbclient.NotebookClient(
         notebook,
         timeout=CELL_TIMEOUT_S,
         kernel_name="python3",
         resources={"metadata": {"path": str(working_dir)}},
+        on_cell_start=mark("cell {cell_index}"),
+        on_cell_executed=mark("after cell {cell_index}"),
     )
-    start = time.perf_counter()
     client.execute()
-    return time.perf_counter() - start
+    marks.append(("the kernel's shutdown", time.perf_counter()))
+    for (_, began), (label, ended) in zip(marks, marks[1:]):
+        if ended - began > SLOW_PHASE_S:
+            warnings.warn(f"{working_dir.name}: {ended - began:.0f} s up to {label}", stacklevel=2)
+    return marks[-1][1] - marks[0][1]
 
 
 def test_all_eight_lessons_exist_as_pairs():
