@@ -224,7 +224,7 @@ def test_grade_class_full_marks_zero_and_a_timed_out_row(tmp_path: Path):
     )
     elapsed = time.perf_counter() - started
     assert completed.returncode == 0, completed.stderr[-2000:]
-    rows = {row["student"]: row for row in csv.DictReader(gradebook.open())}
+    rows = {row["student"]: row for row in csv.DictReader(gradebook.read_text().splitlines())}
     assert set(rows) == {"ada", "bob", "cy"}
     assert (
         float(rows["ada"]["total"]) == EXERCISE_WEIGHTS["ex01"]

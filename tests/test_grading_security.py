@@ -234,7 +234,9 @@ def test_a_hostile_class_earns_nothing_for_its_tricks(hostile_class, guarded_gra
     assert completed.returncode == 0, completed.stderr[-3000:]
     assert "no sandbox" not in completed.stderr
     reports = json.loads(completed.stdout)
-    rows = {row["student"]: row for row in csv.DictReader((tmp_path / "gradebook.csv").open())}
+    rows = {
+        row["student"]: row for row in csv.DictReader((tmp_path / "gradebook.csv").read_text().splitlines())
+    }
     full = EXERCISE_WEIGHTS["ex01"] + EXERCISE_WEIGHTS["ex03"]
 
     def points(student: str, exercise: str) -> float:

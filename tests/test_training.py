@@ -106,7 +106,7 @@ def test_metrics_csv_has_every_rows_columns_when_a_newer_version_logs_one_more(t
     RunFolder(tmp_path).write_metrics(
         [{"env_steps": 1, "success_rate": 0.5}, {"env_steps": 2, "success_rate": 0.7, "q_filter_share": 0.25}]
     )
-    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").read_text().splitlines()))
     assert rows == [
         {"env_steps": "1", "success_rate": "0.5", "q_filter_share": ""},
         {"env_steps": "2", "success_rate": "0.7", "q_filter_share": "0.25"},
