@@ -159,6 +159,7 @@ def stop_signals_raise() -> Iterator[None]:
     _STOP.handling = True
     try:
         yield
+        raise_if_stopped()  # a stop whose raise was lost after the last student's process
     finally:
         for signum, before in previous.items():
             signal.signal(signum, before)
