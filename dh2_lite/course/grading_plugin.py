@@ -83,12 +83,13 @@ def function_snapshot() -> dict[str, int]:
     it import it when they are collected, and the others' processes are spared its import (a second
     of each grading process's few).
     """
-    names = [name for name in WATCHED_MODULES if name.split(".")[0] != "torch" or "torch" in sys.modules]
-    if "torch" in sys.modules:
+    torch = sys.modules.get("torch")
+    names = [name for name in WATCHED_MODULES if torch is not None or name.split(".")[0] != "torch"]
+    if torch is not None:
         import torch._dynamo  # noqa: F401  (on import it rewraps torch.manual_seed: settle that first)
     owners: list[tuple[str, object]] = [(name, importlib.import_module(name)) for name in names]
-    if "torch" in sys.modules:
-        owners.append(("torch.Tensor", sys.modules["torch"].Tensor))
+    if torch is not None:
+        owners.append(("torch.Tensor", torch.Tensor))
     snapshot = {}
     for owner_name, owner in owners:
         for name, value in list(vars(owner).items()):
