@@ -100,11 +100,11 @@ def curves(args) -> list[dict]:
     from dh2_lite.tasks.evaluation import evaluate
 
     records = []
+    loops = [loop for loop in LOOPS if loop in args.loops]
+    stop_at = None if args.to_the_cap else args.target
     for seed in args.seeds:
         demos = demonstrations(args.env, args.algo, seed)
-        loops = [loop for loop in LOOPS if loop in args.loops]
         for loop in loops if seed % 2 == 0 else reversed(loops):
-            stop_at = None if args.to_the_cap else args.target
             result, seconds = one_run(
                 args, seed, loop, demos, seconds=args.minutes * 60, target_success=stop_at
             )
