@@ -184,3 +184,31 @@ def test_show_writes_a_playable_video_and_eval_takes_a_shipped_policy(tmp_path):
         timeout=300,
     )
     assert evaluated.returncode == 0 and json.loads(evaluated.stdout)["env_id"] == env_id, evaluated.stderr
+
+
+def test_a_policy_loaded_to_play_has_no_optimizers_and_refuses_to_update(exported, tmp_path):
+    """Playing needs no ``torch._dynamo`` (an optimizer imports it: about a second of every
+    ``eval`` and ``show``); a loaded policy says so if asked to learn, instead of failing inside Adam."""
+    import subprocess
+    import sys
+
+    _, path = exported
+    script = (
+        "import sys\n"
+        "from dh2_lite.run.pretrained import load_policy\n"
+        "from dh2_lite.tasks.envs import make_task_env\n"
+        "from dh2_lite.tasks.evaluation import evaluate\n"
+        f"agent, _ = load_policy({str(path)!r})\n"
+        "evaluate(agent.act, make_task_env('FetchReach-v4'), 1, seed=0)\n"
+        "print('torch._dynamo' in sys.modules)\n"
+    )
+    played = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert played.returncode == 0, played.stderr[-2000:]
+    assert played.stdout.strip() == "False", "a policy that only plays imported torch._dynamo"
+
+    loaded, _ = load_policy(path)
+    assert not hasattr(loaded, "actor_optimizer")
+    with pytest.raises(RuntimeError, match="learns=False"):
+        loaded.update({})
+    with pytest.raises(RuntimeError, match="learns=False"):
+        loaded.state_dict()

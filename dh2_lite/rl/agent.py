@@ -68,6 +68,9 @@ class DDPGAgent:
             a notebook passes a student's implementation here.
         workers: this process's ranks in a data-parallel run (``dh2_lite.rl.collectives``):
             gradients are averaged and normaliser statistics summed over them.
+        learns: False for an agent that only plays (evaluation, videos, a shipped policy):
+            it has no optimizers, since making one imports ``torch._dynamo``, about a second
+            of such a process's start (``bench/bench_startup.py``), and ``update`` refuses.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class DDPGAgent:
         device: str = "cpu",
         functions: AgentFunctions | None = None,
         workers: Collectives = SINGLE,
+        learns: bool = True,
     ):
         self.dimensions = dimensions
         self.config = config
@@ -94,8 +98,11 @@ class DDPGAgent:
         self.critic_target = copy.deepcopy(self.critic).eval()
         # fused=True: one kernel for all of Adam's per-parameter arithmetic (faster on one CPU
         # thread: bench/bench_updates.py, docs/results.md).
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
-        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, fused=True)
+        self.learns = learns
+        if learns:
+            adam = torch.optim.Adam
+            self.actor_optimizer = adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
+            self.critic_optimizer = adam(self.critic.parameters(), lr=config.critic_lr, fused=True)
         self.observation_normalizer = RunningNormalizer(
             dimensions.observation_dim, clip=config.normalizer_clip
         )
@@ -139,7 +146,8 @@ class DDPGAgent:
     @torch.no_grad()
     def policy_action(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Deterministic actions μ(s, g): (B, o), (B, g) → (B, A) numpy in [-1, 1]."""
-        self.actor.eval()
+        if self.actor.training:  # batch norm, if any, uses its running statistics
+            self.actor.eval()
         return self.actor(self.network_input(observation, goal)).cpu().numpy()
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -203,6 +211,8 @@ class DDPGAgent:
             Scalars for the log: critic_loss, actor_loss, bc_loss, mean_q, q_filter_share, and
             with demonstration rows the cloning weight λ this update used (``bc_weight``).
         """
+        if not self.learns:
+            raise RuntimeError("this agent was made with learns=False, to play only: it cannot update")
         functions, config = self.functions, self.config
         self.actor.train()
         self.critic.train()
@@ -282,6 +292,8 @@ class DDPGAgent:
     # ----- saving -----
     def state_dict(self) -> dict:
         """Everything needed to resume learning, as tensors and plain Python values."""
+        if not self.learns:
+            raise RuntimeError("this agent was made with learns=False: it has no optimizers to save")
         return {
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
@@ -295,14 +307,11 @@ class DDPGAgent:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        for name in (
-            "actor",
-            "critic",
-            "actor_target",
-            "critic_target",
-            "actor_optimizer",
-            "critic_optimizer",
-        ):
+        """Load what ``state_dict`` saved; an agent that only plays skips the optimizers' part."""
+        names = ["actor", "critic", "actor_target", "critic_target"]
+        if self.learns:
+            names += ["actor_optimizer", "critic_optimizer"]
+        for name in names:
             getattr(self, name).load_state_dict(state[name])
         self.observation_normalizer.load_state_dict(tensors_to_arrays(state["observation_normalizer"]))
         self.goal_normalizer.load_state_dict(tensors_to_arrays(state["goal_normalizer"]))

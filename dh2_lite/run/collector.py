@@ -244,7 +244,8 @@ def _serve_requests(connection, env_id, dimensions, config, seed, rank) -> None:
     from dh2_lite.tasks.envs import make_task_env
 
     envs = [make_task_env(env_id) for _ in range(config.episodes_per_cycle)]
-    collecting, testing = DDPGAgent(dimensions, config), DDPGAgent(dimensions, config)
+    collecting = DDPGAgent(dimensions, config, learns=False)
+    testing = DDPGAgent(dimensions, config, learns=False)
     test_env = None
     tests: deque[_Evaluation] = deque()
     while True:

@@ -176,7 +176,7 @@ def load_policy(path: str | os.PathLike, device: str = "cpu") -> tuple[DDPGAgent
         raise UserError(f"{weights_path} is not a readable safetensors file ({error}); restore it") from None
     check_finite(tensors, weights_path, RESTORE)
     try:
-        agent = DDPGAgent(dimensions, config, device)
+        agent = DDPGAgent(dimensions, config, device, learns=False)  # to play: no optimizers
     except (TypeError, ValueError) as error:
         raise UserError(f"{json_path}: its config or dimensions do not fit ({error}); restore it") from None
     try:

@@ -15,7 +15,11 @@ from dh2_lite.run.checkpoint import check_run_description, load_checkpoint
 
 
 def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPGAgent, dict]:
-    """(agent, metadata) from ``checkpoint.pt`` or a shipped policy; metadata has env_id, algo, config."""
+    """(agent, metadata) from ``checkpoint.pt`` or a shipped policy; metadata has env_id, algo, config.
+
+    The agent plays and is not trained further (``learns=False``): to go on training a run, resume
+    it (``TrainRequest(resume=True)``), which also restores its replay buffer and optimizers.
+    """
     from dh2_lite.run.pretrained import is_policy_file, load_policy
 
     if is_policy_file(path):
@@ -27,7 +31,7 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPGAgent, dict]:
         metadata["env_id"], metadata["dimensions"], metadata["config"], Path(path)
     )
     try:
-        agent = DDPGAgent(dimensions, config, device)
+        agent = DDPGAgent(dimensions, config, device, learns=False)  # to play: no optimizers
         agent.load_state_dict(state)
         metadata["algo"] = algorithm_of(metadata["algo"], metadata["config"])  # older names, today's
     except (KeyError, RuntimeError, TypeError, ValueError, AttributeError) as error:
