@@ -5,7 +5,9 @@ from the ``.ipynb``. Executed copies, ``NN_name.ipynb`` with their plots and
 videos, go to ``runs/notebooks_full/`` (ignored by git). Uses the reference
 solutions (``DH2_IMPL=solutions``).
 
-Run: ``python bench/run_notebooks_full.py [04 05 ...]`` (default: all).
+Run: ``python bench/run_notebooks_full.py [04 05 ...]`` (default: all). With ``--homework``,
+lesson 05 runs with ``TRAIN = True`` (it trains both methods live), as a student's homework does;
+without it, as in class (``TRAIN = False``).
 """
 
 from __future__ import annotations
@@ -22,8 +24,13 @@ import nbformat
 ROOT = Path(__file__).resolve().parent.parent
 
 
+HOMEWORK_SWITCH = ("TRAIN = False\n", "TRAIN = True\n")
+"""The line of lesson 05's parameters cell that ``--homework`` turns over."""
+
+
 def main() -> None:
-    wanted = sys.argv[1:]
+    homework = "--homework" in sys.argv[1:]
+    wanted = [name for name in sys.argv[1:] if name != "--homework"]
     out = ROOT / "runs" / "notebooks_full"
     out.mkdir(parents=True, exist_ok=True)
     os.environ.update(DH2_SMOKE="0", DH2_IMPL="solutions")
@@ -31,6 +38,11 @@ def main() -> None:
         if wanted and source.name[:2] not in wanted:
             continue
         notebook = jupytext.read(source)
+        code = [cell for cell in notebook.cells if cell.cell_type == "code"]
+        parameters = next((cell for cell in code if HOMEWORK_SWITCH[0] in cell.source + "\n"), None)
+        switched = homework and parameters is not None  # the first code cell that sets TRAIN
+        if switched:
+            parameters.source = (parameters.source + "\n").replace(*HOMEWORK_SWITCH, 1).rstrip("\n")
         client = nbclient.NotebookClient(
             notebook, timeout=1800, kernel_name="python3", resources={"metadata": {"path": str(out)}}
         )
@@ -40,9 +52,10 @@ def main() -> None:
             client.execute()
         except nbclient.exceptions.CellExecutionError as error:
             status = f"FAILED: {str(error).strip().splitlines()[-1][:200]}"
-        executed = out / source.with_suffix(".ipynb").name
+        executed = out / source.with_suffix(".homework.ipynb" if switched else ".ipynb").name
         nbformat.write(notebook, executed)
-        print(f"{executed.name}: {time.perf_counter() - start:.0f} s, {status}", flush=True)
+        mode = " (TRAIN = True)" if switched else ""
+        print(f"{executed.name}{mode}: {time.perf_counter() - start:.0f} s, {status}", flush=True)
 
 
 if __name__ == "__main__":
