@@ -40,6 +40,7 @@ from pathlib import Path
 from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.errors import UserError
 from dh2_lite.json_output import to_json
+from dh2_lite.lessons.curve_noise import spread_after_target
 from dh2_lite.lessons.reproduction import (
     _demonstrations,
     _die_with_parent,
@@ -245,8 +246,9 @@ def markdown(rows: list[dict], command: str) -> str:
         f"(seeds {REPORT_SEED:,}+). Minutes are this machine's, which may have been shared.",
         "",
         "| task | method | demonstrations | seeds | steps to target, per seed | minutes to target | "
-        f"lowest test after it | mean of last {LAST_TESTS} tests | held-out success |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"lowest test after it | tests after it: spread / noise | mean of last {LAST_TESTS} tests | "
+        "held-out success |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     groups: dict[tuple, list[dict]] = {}
     for row in sorted(rows, key=lambda r: (r["env_id"], r["algo"], variant(r), r["seed"])):
@@ -258,15 +260,32 @@ def markdown(rows: list[dict], command: str) -> str:
             for r in group
         )
         lowest = ", ".join(_fraction(lowest_after(row_curve(r), r["target"])) for r in group)
+        spreads = ", ".join(_spread(r) for r in group)
         lines.append(
             f"| {env_id} | `{algo}` | {drawn} | "
             f"{', '.join(str(r['seed']) for r in group)} | "
             f"to {target}: {', '.join(_steps(r['env_steps_to_target']) for r in group)} | {minutes} | "
-            f"{lowest} | {_mean_sd([r['last_tests_success'] for r in group])} | "
+            f"{lowest} | {spreads} | {_mean_sd([r['last_tests_success'] for r in group])} | "
             f"{_mean_sd([r['heldout_success'] for r in group])} |"
         )
-    lines += ["", *verdicts(groups)]
+    lines += ["", SPREAD_NOTE, "", *verdicts(groups)]
     return "\n".join(lines) + "\n"
+
+
+SPREAD_NOTE = (
+    '"Tests after it: spread / noise": the variance of a run\'s tests after its first at the target '
+    f"(that one left out), over the variance {SELECTION_EPISODES}-episode tests of a policy that "
+    "never changed would have at their mean (`dh2_lite.lessons.curve_noise`). Near 1: the curve "
+    "stays up, and its lowest test is test noise; * marks a run whose tests move beyond that noise "
+    "(p < 0.01): a real fall."
+)
+
+
+def _spread(row: dict) -> str:
+    """One run's "spread / noise" after its target, * where beyond test noise; — if none."""
+    successes = [test["success_rate"] for test in row_curve(row)]
+    spread = spread_after_target(successes, row["target"], SELECTION_EPISODES)
+    return "—" if spread is None else f"{spread.ratio:.1f}" + ("*" if spread.beyond_noise() else "")
 
 
 def _fraction(value: float | None) -> str:
