@@ -31,11 +31,12 @@
 # with its lesson and library name) and the [references](../docs/references.md) (every paper
 # the course cites, with the sections it uses).
 #
-# **Time:** under half a minute in full mode on a 2-core laptop (measured: 15 s with
-# `python bench/run_notebooks_full.py 00`, on a 2-core machine shared with other work);
+# **Time:** under half a minute in full mode on a 2-core laptop (measured: 17 s with
+# `python bench/run_notebooks_full.py 00`, on the 2-core machine, idle (17 December 2026));
 # seconds in smoke mode.
-# Every lesson states its own at the top. The whole course, 00–06, took 27 minutes in full
-# mode on that machine (1,623 s); lesson 07, the diagnostics, 5 more (300 s).
+# Every lesson states its own at the top. The whole course, 00–06, took 13 minutes in full
+# mode on that machine (800 s, lesson 05 with `TRAIN = False`); lesson 07, the diagnostics, 77 s
+# more.
 
 # %% tags=["parameters"]
 import os

@@ -34,8 +34,8 @@
 # the model, and **Q-learning**, which only samples transitions by acting.
 # You write the three small functions of exercise 1 (`exercises/ex01_bellman.py`).
 #
-# **Time:** about 10 seconds in full mode on a 2-core laptop (measured: 10 s with
-# `python bench/run_notebooks_full.py 01`, on a 2-core machine shared with other work);
+# **Time:** a few seconds in full mode on a 2-core laptop (measured: 3 s with
+# `python bench/run_notebooks_full.py 01`, on the 2-core machine, idle (17 December 2026));
 # the same in smoke mode.
 
 # %% tags=["parameters"]

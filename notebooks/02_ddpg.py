@@ -29,8 +29,8 @@
 # primes), and minibatches come from a **replay buffer**. You write these four functions in
 # exercise 2 (`exercises/ex02_ddpg.py`); then the same functions train a pendulum to swing up.
 #
-# **Time:** about 5 minutes in full mode on a 2-core laptop (measured: 320 s with
-# `python bench/run_notebooks_full.py 02`, on a 2-core machine shared with other work);
+# **Time:** about 3 minutes in full mode on a 2-core laptop (measured: 197 s with
+# `python bench/run_notebooks_full.py 02`, on the 2-core machine, idle (17 December 2026));
 # under a minute in smoke mode.
 
 # %% tags=["parameters"]

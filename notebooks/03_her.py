@@ -46,8 +46,8 @@
 # $t+1 \dots T$ **inclusive**, and the reward of transition $t$ judges the **next**
 # achieved goal, `achieved_goal[t + 1]`. You write them in exercise 3.
 #
-# **Time:** about 5 minutes in full mode on a 2-core laptop (measured: 295 s with
-# `python bench/run_notebooks_full.py 03`, on a 2-core machine shared with other work);
+# **Time:** about 2½ minutes in full mode on a 2-core laptop (measured: 139 s with
+# `python bench/run_notebooks_full.py 03`, on the 2-core machine, idle (17 December 2026));
 # under a minute in smoke mode.
 
 # %% tags=["parameters"]

@@ -42,8 +42,8 @@
 # The paper's demonstrations are human. Ours come from a scripted expert, or from you
 # through the teleoperation panel.
 #
-# **Time:** about 8 minutes in full mode on a 2-core laptop (measured: 474 s with
-# `python bench/run_notebooks_full.py 04`, on a 2-core machine shared with other work);
+# **Time:** about 7 minutes in full mode on a 2-core laptop (measured: 416 s with
+# `python bench/run_notebooks_full.py 04`, on the 2-core machine, idle (17 December 2026));
 # about a minute in smoke mode.
 
 # %% tags=["parameters"]

@@ -91,10 +91,10 @@
 # `python -m dh2_lite train --env FetchPush-v4 --algo dh2 --demos demos.npz --seconds 3600`.
 #
 # **Time:** in full mode on a 2-core laptop, with `TRAIN = False` about half a minute
-# (measured: 27 s with `python bench/run_notebooks_full.py 05`, on a 2-core machine whose
-# cores were both busy with a training run); with `TRAIN = True` about 11 minutes (641 s
-# with the pipelined loop, on a 2-core machine shared with a training run and two test runs;
-# its two live runs are four minutes each by the clock). Under a minute in smoke mode.
+# (measured: 23 s with `python bench/run_notebooks_full.py 05`, on the 2-core machine, idle,
+# 17 December 2026); with `TRAIN = True` about 9 minutes (516 s with `python
+# bench/run_notebooks_full.py --homework 05`, the same idle machine, the pipelined loop; its
+# two live runs are four minutes each by the clock). Under a minute in smoke mode.
 
 # %% tags=["parameters"]
 import os
@@ -102,7 +102,7 @@ import os
 # Smoke mode shrinks every budget so the notebook runs in seconds (CI sets DH2_SMOKE=1).
 SMOKE = os.environ.get("DH2_SMOKE", "0") == "1"
 # False for class: watch the shipped policies and read the shipped Table 1 (under a minute).
-# True for homework: train DH² and its baseline live with your own functions (about 11 minutes).
+# True for homework: train DH² and its baseline live with your own functions (about 9 minutes).
 TRAIN = False
 
 # %%

@@ -36,9 +36,8 @@
 # tasks of gymnasium-robotics on MuJoCo 3. Our budgets are minutes on a
 # 2-core laptop: our numbers say what each method reaches in that time, not in the end.
 #
-# **Time:** a few seconds in full mode on a 2-core laptop (measured: 2 s with
-# `python bench/run_notebooks_full.py 06`, on a 2-core machine whose cores were both busy
-# with a training run); it trains nothing.
+# **Time:** a few seconds in full mode on a 2-core laptop (measured: 5 s with
+# `python bench/run_notebooks_full.py 06`, on the 2-core machine, idle (17 December 2026)); it trains nothing.
 
 # %% tags=["parameters"]
 import os
