@@ -17,7 +17,7 @@
 #
 # A learning curve says *whether* a run learns, not *why* it does not. DDPG can go wrong in
 # ways that raise no error and leave the losses looking fine. This lesson opens a run and
-# checks four of them, each from pieces the agent already has:
+# checks four of them, each from pieces the agent already has, and one way to misread its curve:
 #
 # 1. **Overestimation.** Does the critic's value of the actor's own action,
 #    $Q(s, g, \mu(s, g))$, match the discounted return the actor really collects from $s$?
@@ -27,6 +27,8 @@
 #    transitions does the critic still rate the demonstrator's action above the actor's?
 # 4. **The normalisers.** What running mean and standard deviation does each input dimension
 #    get, and which ones are odd?
+# 5. **A dip in the curve.** Did the policy get worse, or did a test of a few episodes draw
+#    badly?
 #
 # Every check is a small function of `dh2_lite.lessons.diagnostics` that reads the agent's own
 # `network_input`, `actor`, `critic` and normalisers, on episodes played with
@@ -34,9 +36,9 @@
 # row per epoch: `mean_q` (the critic's mean $Q(s, g, a)$ on its training minibatches),
 # `critic_loss`, `actor_loss` and `bc_loss`.
 #
-# **Time:** about 5 minutes in full mode on a 2-core laptop (measured: 300 s with
-# `python bench/run_notebooks_full.py 07`, on a 2-core machine shared with other work: a
-# training run and another lesson's execution); under half a minute in smoke mode.
+# **Time:** about a minute and a half in full mode on a 2-core laptop (measured: 77 s with
+# `python bench/run_notebooks_full.py 07`, on the 2-core machine, idle (17 December 2026));
+# under half a minute in smoke mode.
 
 # %% tags=["parameters"]
 import os
@@ -370,6 +372,46 @@ print("goal normaliser: mean", np.round(goal_stats["mean"], 3), "std", np.round(
 # only after many steps with the fingers still, is divided by the spread of all those still
 # steps, so its first large values can land at the clip.
 #
+# ## Is a dip real?
+#
+# A test of $n$ episodes of a policy that succeeds with probability $p$ reads its success
+# rate with a standard deviation of $\sqrt{p(1-p)/n}$: 0.067 at $p = 0.9$ and $n = 20$. So a run
+# whose policy never changes after it reaches 0.9 still draws tests of 0.75 now and then, and
+# the lowest of twenty such tests is at or below 0.75 more often than not (59 %). Before reading a
+# low test as a collapse, compare the spread of the tests with the spread their mean alone would
+# give: `dh2_lite.lessons.curve_noise.spread_over_test_noise` divides the one by the other (about
+# 1 when nothing changed) and says, by a chi-square test, where the tests move beyond that noise.
+# First on tests of a policy that does not change at all, drawn here at random, then on this
+# lesson's run:
+
+# %%
+from dh2_lite.lessons.curve_noise import spread_after_target, spread_over_test_noise
+
+rng = np.random.default_rng(0)
+unchanging = rng.binomial(20, 0.9, size=25) / 20  # 25 tests of 20 episodes, p = 0.9 throughout
+spread = spread_over_test_noise(unchanging, 20)
+print(
+    f"an unchanging policy at 0.9: lowest test {unchanging.min():.2f}, "
+    f"spread / noise {spread.ratio:.2f}, beyond noise: {spread.beyond_noise()}"
+)
+successes = [row["success_rate"] for row in reach.history]
+ours = spread_after_target(successes, 0.9, reach.agent.config.eval_episodes)
+if ours is None:
+    print("this run: fewer than 3 tests after its first at 0.9 (or all alike): nothing to compare")
+else:
+    print(
+        f"this run after its first test at 0.9: {ours.tests} tests, mean {ours.mean:.2f}, "
+        f"spread / noise {ours.ratio:.2f}, beyond noise: {ours.beyond_noise()}"
+    )
+
+# %% [markdown]
+# The same comparison on the bench's FetchPickAndPlace runs, three seeds each (`docs/results.md`,
+# which dips are real): the paper's DH² (no cloning) fell to tests of 0.65–0.75 after reaching
+# 0.9, yet with prioritised demonstrations its tests spread as an unchanging policy's would on all
+# three seeds (ratios 1.0, 1.1, 0.5), and sampled uniformly on two of three. Its "dips" were
+# mostly test noise. DH² with Nair et al.'s cloning and Q-filter fell to 0.2–0.4, with ratios of
+# 3.2–4.0, beyond the noise on every seed: a real fall, which the Q-filter section above explains.
+#
 # ## What happens if…
 #
 # Each question changes one parameter. Guess first, then try it.
@@ -379,6 +421,9 @@ print("goal normaliser: mean", np.round(goal_stats["mean"], 3), "std", np.round(
 # 2. …it trains with `overrides={"action_l2": 0.0}` in its `TrainRequest`? Watch the saturation.
 # 3. …it trains with `overrides={"clip_return": False}`? Do the critic's values leave
 #    $[-50, 0]$?
+# 4. …the unchanging policy of "Is a dip real?" is tested on 100 episodes a test instead of 20
+#    (`rng.binomial(100, 0.9, size=25) / 100`, and `spread_over_test_noise(unchanging, 100)`)? How
+#    low is its lowest test now?
 
 
 # %% [markdown]
@@ -402,9 +447,15 @@ print("goal normaliser: mean", np.round(goal_stats["mean"], 3), "std", np.round(
 #
 # **3.** A normaliser's standard deviation sits at its floor, eps = 0.01. By how much does the
 # network's input change when that dimension moves by 0.001 (a millimetre)? *(a number)*
+#
+# **4.** After a run first tests 0.9 on 20 episodes, its next twenty 20-episode tests average
+# 0.9, and the lowest of them reads 0.75. What does that lowest test show?
+# - (a) the policy collapsed for a while
+# - (b) the critic overestimates
+# - (c) nothing by itself: an unchanging policy at 0.9 draws a test that low more often than not
 
 # %%
 from dh2_lite.lessons.quiz import check
 
-answers = {1: None, 2: None, 3: None}  # your answers: a letter ("b") or a number
+answers = {1: None, 2: None, 3: None, 4: None}  # your answers: a letter ("b") or a number
 _ = check("07", answers)

@@ -402,6 +402,17 @@ QUIZZES: dict[str, Sequence[Question]] = {
             '"The normalisers": the change is divided by the std, 0.001 / 0.01 = 0.1.',
             tolerance=1e-6,
         ),
+        _q(
+            "After a run first tests 0.9 on 20 episodes, its next twenty 20-episode tests average 0.9, "
+            "and the lowest of them reads 0.75. What does that lowest test show?",
+            "c",
+            '"Is a dip real?": a test of 20 episodes at p = 0.9 has a standard deviation of 0.067, and '
+            "the lowest of twenty such tests is 0.75 or less 59 % of the time with no change at all; "
+            "compare the tests' spread with that noise (spread_over_test_noise) before calling it a fall.",
+            "the policy collapsed for a while",
+            "the critic overestimates",
+            "nothing by itself: an unchanging policy at 0.9 draws a test that low more often than not",
+        ),
     ),
 }
 """Every lesson's questions, keyed by the lesson's number (``"00"`` ... ``"07"``)."""
