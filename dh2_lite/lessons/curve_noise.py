@@ -39,6 +39,7 @@ class CurveSpread:
     p_value: float
 
     def beyond_noise(self, level: float = 0.01) -> bool:
+        """Whether the tests moved more than test noise explains, at significance ``level``."""
         return self.p_value < level
 
 

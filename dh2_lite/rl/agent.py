@@ -69,8 +69,9 @@ class DDPGAgent:
         workers: this process's ranks in a data-parallel run (``dh2_lite.rl.collectives``):
             gradients are averaged and normaliser statistics summed over them.
         learns: False for an agent that only plays (evaluation, videos, a shipped policy):
-            it has no optimizers, since making one imports ``torch._dynamo``, about a second
-            of such a process's start (``bench/bench_startup.py``), and ``update`` refuses.
+            it has no optimizers, since making one imports ``torch._dynamo``, a slow import
+            that a process which only plays never needs (``bench/bench_startup.py`` times
+            it); ``update`` and ``state_dict`` then refuse.
     """
 
     def __init__(
@@ -96,13 +97,14 @@ class DDPGAgent:
         # Target networks μ', Q': slow copies that make the TD target a stable label.
         self.actor_target = copy.deepcopy(self.actor).eval()
         self.critic_target = copy.deepcopy(self.critic).eval()
-        # fused=True: one kernel for all of Adam's per-parameter arithmetic (faster on one CPU
-        # thread: bench/bench_updates.py, docs/results.md).
         self.learns = learns
         if learns:
-            adam = torch.optim.Adam
-            self.actor_optimizer = adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
-            self.critic_optimizer = adam(self.critic.parameters(), lr=config.critic_lr, fused=True)
+            # fused=True: one kernel for all of Adam's per-parameter arithmetic (faster on one CPU
+            # thread: bench/bench_updates.py, docs/results.md).
+            self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
+            self.critic_optimizer = torch.optim.Adam(
+                self.critic.parameters(), lr=config.critic_lr, fused=True
+            )
         self.observation_normalizer = RunningNormalizer(
             dimensions.observation_dim, clip=config.normalizer_clip
         )
