@@ -21,6 +21,8 @@ import jupytext
 import nbclient
 import nbformat
 
+from dh2_lite.lessons.notebook_client import notebook_client
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -43,7 +45,7 @@ def main() -> None:
         switched = homework and parameters is not None  # the first code cell that sets TRAIN
         if switched:
             parameters.source = (parameters.source + "\n").replace(*HOMEWORK_SWITCH, 1).rstrip("\n")
-        client = nbclient.NotebookClient(
+        client = notebook_client(
             notebook, timeout=1800, kernel_name="python3", resources={"metadata": {"path": str(out)}}
         )
         start = time.perf_counter()

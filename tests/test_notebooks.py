@@ -27,6 +27,8 @@ jupytext = pytest.importorskip("jupytext")
 nbclient = pytest.importorskip("nbclient")
 nbformat = pytest.importorskip("nbformat")
 
+from dh2_lite.lessons.notebook_client import notebook_client  # noqa: E402  (after the skips)
+
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 SOURCES = sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.py"))
 CELL_TIMEOUT_S = 120
@@ -92,7 +94,7 @@ def run_in_smoke_mode(notebook, working_dir: Path, monkeypatch) -> float:
     def mark(label: str):
         return lambda **event: marks.append((label.format(**event), time.perf_counter()))
 
-    client = nbclient.NotebookClient(
+    client = notebook_client(
         notebook,
         timeout=CELL_TIMEOUT_S,
         kernel_name="python3",
