@@ -34,6 +34,7 @@ def notebook_client(notebook: NotebookNode, **options: Any) -> nbclient.Notebook
     started = client.on_notebook_start
 
     async def slice_then_start(**hook: Any) -> None:
+        assert client.kc is not None  # nbclient runs this hook once its kernel client is up
         slice_shell_polls(client.kc.shell_channel)
         if started is not None:
             await run_hook(started, **hook)
