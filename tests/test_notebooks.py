@@ -83,8 +83,9 @@ def run_in_smoke_mode(notebook, working_dir: Path, monkeypatch) -> float:
     """Execute ``notebook`` in place (outputs filled in) in smoke mode; return the seconds it took.
 
     A phase slower than ``SLOW_PHASE_S`` is named in a warning (pytest lists warnings of passing
-    tests too): once in a while one run of lesson 01 takes two minutes instead of seconds inside
-    the whole suite, and never alone, and this says where the time goes.
+    tests too). That is how a reply lost on the shell socket was found: once in a while lesson 01's
+    slider cell took the whole cell timeout inside the suite (``lessons.notebook_client``, which
+    this client is, says why and waits in slices).
     """
     monkeypatch.setenv("DH2_SMOKE", "1")
     monkeypatch.setenv("DH2_IMPL", "solutions")
