@@ -157,7 +157,7 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
     assert push[1].endswith("on 1 seed; best test 0.35; held-out success 0.20."), push[1]
     assert push[2] == "FetchPush-v4, not measured yet: DH² with cloning; DH², preset `paper`.", push[2]
     assert (
-        "FetchReach-v4, DDPG + HER: reached the paper's 0.86 on 1 of 1 seeds after 6,000 env steps (17 s"
+        "FetchReach-v4, DDPG + HER: reached the paper's 0.86 on 1 of 1 seed after 6,000 env steps (17 s"
         in (" ".join(sentences))
     )
     assert sentences[-1].startswith("FetchSlide-v4, not measured yet: DDPG + HER; DH²; DH² with cloning")

@@ -65,7 +65,8 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
                     else (f"{low:,} to {high:,}", f"{_on_one_core(low)} to {_on_one_core(high)}")
                 )
                 when = (
-                    f"reached the paper's {target:.2f} on {len(reached)} of {len(group)} seeds after {steps} "
+                    f"reached the paper's {target:.2f} on {len(reached)} of {len(group)} "
+                    f"seed{'' if len(group) == 1 else 's'} after {steps} "
                     f"env steps ({time} of one idle core)"
                 )
             else:
