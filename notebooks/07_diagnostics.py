@@ -397,7 +397,11 @@ print(
 successes = [row["success_rate"] for row in reach.history]
 ours = spread_after_target(successes, 0.9, reach.agent.config.eval_episodes)
 if ours is None:
-    print("this run: fewer than 3 tests after its first at 0.9 (or all alike): nothing to compare")
+    reached = next((i for i, success in enumerate(successes) if success >= 0.9), len(successes))
+    print(
+        f"this run's tests after its first at 0.9: {successes[reached + 1 :]}: fewer than 3, or all "
+        "at 1.0 (a policy that always succeeds draws no noise), so there is no spread to compare"
+    )
 else:
     print(
         f"this run after its first test at 0.9: {ours.tests} tests, mean {ours.mean:.2f}, "
