@@ -179,3 +179,27 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
     assert "| 0.89 | 0.89 (one seed) |" in one and "± 0.00" not in one, one
     two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)], "command")
     assert "| 0.89, 0.95 | 0.92 ± 0.03 |" in two, two
+
+
+def test_the_cloning_sentence_sets_the_buffer_alone_beside_cloning_where_both_reached():
+    from dh2_lite.lessons.to_target_reports import cloning_sentences
+
+    def row(env_id, algo, seed, steps, heldout):
+        return {
+            "env_id": env_id, "algo": algo, "preset": "fast", "seed": seed, "reached": steps is not None,
+            "env_steps_to_target": steps, "heldout_success": heldout,
+        }  # fmt: skip
+
+    rows = [
+        row("FetchPickAndPlace-v4", "dh2", 0, 92_600, 0.68),
+        row("FetchPickAndPlace-v4", "dh2", 1, 122_000, 0.90),
+        row("FetchPickAndPlace-v4", "dh2_bc", 0, 24_000, 0.94),
+        row("FetchPickAndPlace-v4", "dh2_bc", 1, 28_000, 0.90),
+        row("FetchPush-v4", "dh2", 0, 136_000, 0.89),  # no cloning row yet: no sentence
+        row("FetchSlide-v4", "dh2", 0, None, 0.3),
+        row("FetchSlide-v4", "dh2_bc", 0, None, 0.3),  # neither reached: no sentence
+    ]
+    assert cloning_sentences(rows) == [
+        "FetchPickAndPlace-v4: the demonstration buffer alone (DH²) reached 0.86 after 92,600 to 122,000 env "
+        "steps, held-out 0.79 ± 0.11; with cloning after 24,000 to 28,000, held-out 0.92 ± 0.02."
+    ]

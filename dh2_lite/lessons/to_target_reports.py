@@ -82,6 +82,41 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
     return sentences
 
 
+def cloning_sentences(rows: list[dict]) -> list[str]:
+    """The cloning ablation, one sentence per task where both the paper's DH² (``dh2``) and DH² with
+    cloning (``dh2_bc``), preset ``fast``, have finished seeds that reached DH²'s number: the env steps
+    those seeds took to it, and each method's held-out success over all its seeds. What the demonstration buffer alone does, and
+    what Nair et al.'s cloning adds to it."""
+    sentences = []
+    for env_id in FETCH_ENV_IDS:
+        groups = {
+            algo: [r for r in rows if (r["env_id"], r["algo"], r["preset"]) == (env_id, algo, "fast")]
+            for algo in ("dh2", "dh2_bc")
+        }
+        reached = {
+            algo: sorted(r["env_steps_to_target"] for r in group if r["reached"])
+            for algo, group in groups.items()
+        }
+        if not (reached["dh2"] and reached["dh2_bc"]):
+            continue
+        target = PAPER_TABLE_1[env_id][TARGET_OF["dh2"]]
+
+        def steps(algo: str) -> str:
+            low, high = reached[algo][0], reached[algo][-1]
+            return f"{low:,}" if low == high else f"{low:,} to {high:,}"
+
+        def heldout(algo: str) -> str:
+            values = [r["heldout_success"] for r in groups[algo]]
+            return f"{_mean(values):.2f}" + (f" ± {_std(values):.2f}" if len(values) > 1 else "")
+
+        sentences.append(
+            f"{env_id}: the demonstration buffer alone (DH²) reached {target:.2f} after {steps('dh2')} env "
+            f"steps, held-out {heldout('dh2')}; with cloning after {steps('dh2_bc')}, held-out "
+            f"{heldout('dh2_bc')}."
+        )
+    return sentences
+
+
 def _on_one_core(steps: int) -> str:
     """``steps`` as time at ``REFERENCE_STEPS_PER_SECOND``: seconds, minutes or hours."""
     seconds = steps / REFERENCE_STEPS_PER_SECOND
