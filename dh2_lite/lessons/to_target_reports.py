@@ -85,8 +85,8 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
 def cloning_sentences(rows: list[dict]) -> list[str]:
     """The cloning ablation, one sentence per task where both the paper's DH² (``dh2``) and DH² with
     cloning (``dh2_bc``), preset ``fast``, have finished seeds that reached DH²'s number: the env steps
-    those seeds took to it, and each method's held-out success over all its seeds. What the demonstration buffer alone does, and
-    what Nair et al.'s cloning adds to it."""
+    those seeds took to it, and each method's held-out success over all its seeds. What the
+    demonstration buffer alone does, and what Nair et al.'s cloning adds to it."""
     sentences = []
     for env_id in FETCH_ENV_IDS:
         groups = {
