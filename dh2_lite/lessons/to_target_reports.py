@@ -45,29 +45,18 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
         for algo, preset, tasks in planned:
             if env_id not in tasks:
                 continue
-            group = sorted(
-                (r for r in rows if (r["env_id"], r["algo"], r["preset"]) == (env_id, algo, preset)),
-                key=lambda r: r["seed"],
-            )
+            group = _cell_rows(rows, env_id, algo, preset)
             name = METHOD_NAMES.get(algo, algo) + ("" if preset == "fast" else f", preset `{preset}`")
             if not group:
                 missing.append(name)
                 continue
             target = PAPER_TABLE_1[env_id][TARGET_OF[algo]]
-            heldout = [r["heldout_success"] for r in group]
-            spread = f" ± {_std(heldout):.2f}" if len(heldout) > 1 else ""
-            reached = sorted(r["env_steps_to_target"] for r in group if r["reached"])
+            reached = _steps_to_target(group)
             if reached:
-                low, high = reached[0], reached[-1]
-                steps, time = (
-                    (f"{low:,}", _on_one_core(low))
-                    if low == high
-                    else (f"{low:,} to {high:,}", f"{_on_one_core(low)} to {_on_one_core(high)}")
-                )
                 when = (
                     f"reached the paper's {target:.2f} on {len(reached)} of {len(group)} "
-                    f"seed{'' if len(group) == 1 else 's'} after {steps} "
-                    f"env steps ({time} of one idle core)"
+                    f"seed{'' if len(group) == 1 else 's'} after {_range(reached, '{:,}'.format)} "
+                    f"env steps ({_range(reached, _on_one_core)} of one idle core)"
                 )
             else:
                 best = max(r["best_selection_success"] for r in group)
@@ -76,7 +65,7 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
                     f"not at the paper's {target:.2f} within {cap:,} env steps ({_on_one_core(cap)} of one "
                     f"idle core) on {len(group)} seed{'' if len(group) == 1 else 's'}; best test {best:.2f}"
                 )
-            sentences.append(f"{env_id}, {name}: {when}; held-out success {_mean(heldout):.2f}{spread}.")
+            sentences.append(f"{env_id}, {name}: {when}; held-out success {_heldout(group)}.")
         if missing:
             sentences.append(f"{env_id}, not measured yet: {'; '.join(missing)}.")
     return sentences
@@ -89,32 +78,40 @@ def cloning_sentences(rows: list[dict]) -> list[str]:
     demonstration buffer alone does, and what Nair et al.'s cloning adds to it."""
     sentences = []
     for env_id in FETCH_ENV_IDS:
-        groups = {
-            algo: [r for r in rows if (r["env_id"], r["algo"], r["preset"]) == (env_id, algo, "fast")]
-            for algo in ("dh2", "dh2_bc")
-        }
-        reached = {
-            algo: sorted(r["env_steps_to_target"] for r in group if r["reached"])
-            for algo, group in groups.items()
-        }
-        if not (reached["dh2"] and reached["dh2_bc"]):
+        buffer, cloning = _cell_rows(rows, env_id, "dh2", "fast"), _cell_rows(rows, env_id, "dh2_bc", "fast")
+        buffer_steps, cloning_steps = _steps_to_target(buffer), _steps_to_target(cloning)
+        if not (buffer_steps and cloning_steps):
             continue
         target = PAPER_TABLE_1[env_id][TARGET_OF["dh2"]]
-
-        def steps(algo: str) -> str:
-            low, high = reached[algo][0], reached[algo][-1]
-            return f"{low:,}" if low == high else f"{low:,} to {high:,}"
-
-        def heldout(algo: str) -> str:
-            values = [r["heldout_success"] for r in groups[algo]]
-            return f"{_mean(values):.2f}" + (f" ± {_std(values):.2f}" if len(values) > 1 else "")
-
         sentences.append(
-            f"{env_id}: the demonstration buffer alone (DH²) reached {target:.2f} after {steps('dh2')} env "
-            f"steps, held-out {heldout('dh2')}; with cloning after {steps('dh2_bc')}, held-out "
-            f"{heldout('dh2_bc')}."
+            f"{env_id}: the demonstration buffer alone (DH²) reached {target:.2f} after "
+            f"{_range(buffer_steps, '{:,}'.format)} env steps, held-out {_heldout(buffer)}; with cloning "
+            f"after {_range(cloning_steps, '{:,}'.format)}, held-out {_heldout(cloning)}."
         )
     return sentences
+
+
+def _cell_rows(rows: list[dict], env_id: str, algo: str, preset: str) -> list[dict]:
+    """The finished seeds of one cell of the table, in seed order."""
+    cell = (env_id, algo, preset)
+    return sorted((r for r in rows if (r["env_id"], r["algo"], r["preset"]) == cell), key=lambda r: r["seed"])
+
+
+def _steps_to_target(group: list[dict]) -> list[int]:
+    """The env steps to the paper's number of the seeds of ``group`` that reached it, fewest first."""
+    return sorted(r["env_steps_to_target"] for r in group if r["reached"])
+
+
+def _range(values: list[int], show) -> str:
+    """``show`` of the lowest of sorted ``values``, or "lowest to highest" where they differ."""
+    low, high = values[0], values[-1]
+    return show(low) if low == high else f"{show(low)} to {show(high)}"
+
+
+def _heldout(group: list[dict]) -> str:
+    """The held-out success of ``group``'s seeds: "mean ± std", or the one value."""
+    values = [r["heldout_success"] for r in group]
+    return f"{_mean(values):.2f}" + (f" ± {_std(values):.2f}" if len(values) > 1 else "")
 
 
 def _on_one_core(steps: int) -> str:
