@@ -385,7 +385,7 @@ print("goal normaliser: mean", np.round(goal_stats["mean"], 3), "std", np.round(
 # lesson's run:
 
 # %%
-from dh2_lite.lessons.curve_noise import spread_after_target, spread_over_test_noise
+from dh2_lite.lessons.curve_noise import spread_after_target, spread_over_test_noise, successes_after_target
 
 rng = np.random.default_rng(0)
 unchanging = rng.binomial(20, 0.9, size=25) / 20  # 25 tests of 20 episodes, p = 0.9 throughout
@@ -397,10 +397,9 @@ print(
 successes = [row["success_rate"] for row in reach.history]
 ours = spread_after_target(successes, 0.9, reach.agent.config.eval_episodes)
 if ours is None:
-    reached = next((i for i, success in enumerate(successes) if success >= 0.9), len(successes))
     print(
-        f"this run's tests after its first at 0.9: {successes[reached + 1 :]}: fewer than 3, or all "
-        "at 1.0 (a policy that always succeeds draws no noise), so there is no spread to compare"
+        f"this run's tests after its first at 0.9: {successes_after_target(successes, 0.9)}: none, fewer "
+        "than 3, or all at 1.0 (a policy that always succeeds draws no noise): no spread to compare"
     )
 else:
     print(

@@ -9,6 +9,7 @@ from dh2_lite.lessons.curve_noise import (
     _chi_square_upper_tail,
     spread_after_target,
     spread_over_test_noise,
+    successes_after_target,
 )
 
 
@@ -43,7 +44,8 @@ def test_after_the_target_leaves_out_the_test_that_reached_it_and_all_before():
     steady = [0.9, 0.85, 0.9, 0.95, 0.9]
     spread = spread_after_target(climbing + steady, 0.9, 20)
     assert spread is not None and spread.tests == len(steady) and spread.mean == pytest.approx(0.9)
-    assert spread_after_target(climbing, 0.99, 20) is None, "never reached"
+    assert successes_after_target(climbing + steady, 0.9) == steady
+    assert successes_after_target(climbing, 0.99) is None and spread_after_target(climbing, 0.99, 20) is None
     assert spread_after_target([0.95, 1.0, 1.0], 0.9, 20) is None, "fewer than 3 tests after it"
     assert spread_over_test_noise([1.0, 1.0, 1.0], 20) is None, "no noise at a mean of 1"
     with pytest.raises(ValueError, match="episodes"):

@@ -3,8 +3,8 @@
 A test of ``n`` episodes of a policy that succeeds with probability ``p`` reads a success rate
 with variance ``p(1 − p)/n``: at p = 0.9 and n = 20, about one test in 23 reads 0.75 or less,
 so the lowest of twenty such tests is at or below 0.75 more often than not (59 %) although the
-policy never changed. "The lowest
-test after the curve reached 0.9" therefore overstates how far a curve falls. This module
+policy never changed. "The lowest test after the curve reached 0.9" therefore overstates how far
+a curve falls. This module
 compares the spread of a run of tests with the spread its mean alone would give: a ratio near 1
 says the curve stays where it is, up to test noise; a ratio well above 1, real rises and falls.
 
@@ -60,11 +60,17 @@ def spread_over_test_noise(successes: Sequence[float], episodes: int) -> CurveSp
     return CurveSpread(tests, mean, ratio, _chi_square_upper_tail(ratio * (tests - 1), tests - 1))
 
 
-def spread_after_target(successes: Sequence[float], target: float, episodes: int) -> CurveSpread | None:
-    """``spread_over_test_noise`` of the tests after the first that reached ``target`` (that one
-    left out: it was chosen by being high); None if no test reached it."""
+def successes_after_target(successes: Sequence[float], target: float) -> list[float] | None:
+    """The tests after the first that reached ``target`` (that one left out: it was chosen by being
+    high); None if no test reached it."""
     reached = next((index for index, success in enumerate(successes) if success >= target), None)
-    return None if reached is None else spread_over_test_noise(successes[reached + 1 :], episodes)
+    return None if reached is None else list(successes[reached + 1 :])
+
+
+def spread_after_target(successes: Sequence[float], target: float, episodes: int) -> CurveSpread | None:
+    """``spread_over_test_noise`` of ``successes_after_target``; None if no test reached ``target``."""
+    after = successes_after_target(successes, target)
+    return None if after is None else spread_over_test_noise(after, episodes)
 
 
 def _chi_square_upper_tail(statistic: float, degrees: int) -> float:
