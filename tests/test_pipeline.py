@@ -15,9 +15,14 @@ from pathlib import Path
 
 import pytest
 
+from dh2_lite.rl.agent import AgentFunctions
+from dh2_lite.rl.config import preset
+from dh2_lite.rl.losses import critic_loss
 from dh2_lite.run.checkpoint import load_checkpoint
+from dh2_lite.run.interrupts import TrainingInterrupted
 from dh2_lite.run.request import TrainRequest
 from dh2_lite.run.training import train
+from dh2_lite.run.training_run import TrainingFunctions
 
 REPO = Path(__file__).resolve().parents[1]
 ENVIRONMENT = dict(os.environ, PYTHONPATH=str(REPO))
@@ -108,6 +113,33 @@ def test_a_resumed_pipelined_run_continues_exactly_as_one_that_was_never_stopped
     train(smoke(True, out_dir=tmp_path / "run", steps=600), progress=False)
     resumed = train(smoke(True, out_dir=tmp_path / "run", steps=1200, resume=True), progress=False)
     assert curve(resumed.history) == curve(whole.history)
+
+
+def test_a_resumed_run_whose_budget_is_already_met_still_logs_the_test_its_last_epoch_left(tmp_path):
+    # The state a SIGKILL between a buffer's write and the checkpoint's leaves (seen once in
+    # test_distributed's killed two-worker run): saved after an epoch whose test is still pending.
+    # A stop signal in the third cycle's updates leaves it too, deterministically: the buffer holds
+    # 300 steps and the pending test of the policy at 200.
+    whole = train(smoke(True, steps=400), progress=False)
+    calls = []
+
+    def critic_loss_that_stops_in_cycle_3(q, target):
+        calls.append(1)
+        if len(calls) == 2 * preset("smoke").updates_per_cycle + 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return critic_loss(q, target)
+
+    stopping = TrainingFunctions(agent=AgentFunctions(critic_loss=critic_loss_that_stops_in_cycle_3))
+    out = tmp_path / "run"
+    with pytest.raises(TrainingInterrupted) as interrupted:
+        train(smoke(True, out_dir=out, steps=10_000), progress=False, functions=stopping)
+    assert interrupted.value.env_steps == 300
+    resumed = train(smoke(True, out_dir=out, steps=300, resume=True), progress=False)
+    assert resumed.stopped_because == "step budget"
+    assert curve(resumed.history) == curve(whole.history)[:1], "the pending test of the policy at 200"
+    saved = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert [row["env_steps"] for row in saved] == [200], "and its row is saved"
+    assert load_checkpoint(out / "checkpoint.pt")[1]["history"] == saved
 
 
 NOTEBOOK_LIKE_CALLER = textwrap.dedent(

@@ -161,6 +161,10 @@ def _train_loop(run: TrainingRun, folder: RunFolder | None, progress: bool) -> T
     buffer_written_at, buffer_write_seconds = -math.inf, 0.0
     # Decided by rank 0 and shared, so every rank runs the same epochs and saves at the same moments.
     stopped_because = run.stop_reason()
+    if stopped_because is not None and run.log_pending_test() is not None and folder is not None:
+        # A resumed pipelined run whose budget was already met (a kill after the buffer's write and
+        # before the checkpoint's, or a signal): the test its last epoch left pending is its last row.
+        _save(run, folder, buffer=True)
     while stopped_because is None and not run.stop_requested():
         try:
             row = run.run_epoch()
