@@ -179,6 +179,9 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
     assert "| 0.89 | 0.89 (one seed) |" in one and "± 0.00" not in one, one
     two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)], "command")
     assert "| 0.89, 0.95 | 0.92 ± 0.03 |" in two, two
+    capped = dict(row(2, 0.41), reached=False, env_steps_to_target=None, wall_seconds_to_target=None)
+    three = table_to_target_markdown([row(0, 0.89), dict(capped, best_selection_success=0.55)], "command")
+    assert "| 1 of 2 | 136,000, not reached (best 0.55) | 13.8, — |" in three, three
 
 
 def test_the_cloning_sentence_sets_the_buffer_alone_beside_cloning_where_both_reached():

@@ -102,6 +102,13 @@ def _steps_to_target(group: list[dict]) -> list[int]:
     return sorted(r["env_steps_to_target"] for r in group if r["reached"])
 
 
+def _steps_or_best(row: dict) -> str:
+    """A seed's env steps to the paper's number, or "not reached (best 0.55)": its best selection test."""
+    if row["reached"]:
+        return f"{row['env_steps_to_target']:,}"
+    return f"not reached (best {row['best_selection_success']:.2f})"
+
+
 def _range(values: list[int], show) -> str:
     """``show`` of the lowest of sorted ``values``, or "lowest to highest" where they differ."""
     low, high = values[0], values[-1]
@@ -160,7 +167,7 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
         lines.append(
             f"| {env_id} | `{algo}` | `{preset}` | {group[0]['target']:.2f} | {group[0]['steps_cap']:,} | "
             f"{sum(row['reached'] for row in group)} of {len(group)} | "
-            f"{_per_seed(group, 'env_steps_to_target', lambda v: f'{v:,}')} | "
+            f"{', '.join(_steps_or_best(row) for row in group)} | "
             f"{_per_seed(group, 'wall_seconds_to_target', lambda v: f'{v / 60:.1f}')} | "
             f"{', '.join(f'{value:.2f}' for value in heldout)} | "
             f"{f'{mean:.2f} ± {std:.2f}' if len(heldout) > 1 else f'{mean:.2f} (one seed)'} |"
