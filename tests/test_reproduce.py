@@ -161,6 +161,25 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
         in (" ".join(sentences))
     )
     assert sentences[-1].startswith("FetchSlide-v4, not measured yet: DDPG + HER; DH²; DH² with cloning")
+    # The paper preset's larger networks make a step slower: its minutes are at its own rate, not fast's.
+    paper = row("dh2", 0, 26_000, 1.0) | {"env_id": "FetchReach-v4", "preset": "paper"}
+    fast = row("dh2", 0, 26_000, 1.0) | {"env_id": "FetchReach-v4"}
+    said = {
+        key: [s for s in headline_sentences([one]) if s.startswith("FetchReach-v4, DH²")][0]
+        for key, one in (("paper", paper), ("fast", fast))
+    }
+    assert "after 26,000 env steps (72 s of one idle core)" in said["fast"], said
+    assert "after 26,000 env steps (3 min of one idle core)" in said["paper"], said
+
+
+def test_the_estimate_of_what_is_left_takes_each_cell_at_its_presets_rate(tmp_path):
+    from dh2_lite.lessons.table1_to_target import TargetCell, remaining_seconds, steps_per_second
+
+    cells = [TargetCell("FetchPush-v4", "dh2", name, 0, 1_000_000, 0.99) for name in ("fast", "paper", "smoke")]
+    seconds = [remaining_seconds([cell], tmp_path, 1) for cell in cells]
+    assert seconds[0] == 1_000_000 / 361.0 and seconds[1] == 1_000_000 / steps_per_second("paper")
+    assert seconds[1] > 2 * seconds[0] and seconds[2] == seconds[0], "smoke is not listed: fast's rate"
+    assert remaining_seconds(cells, tmp_path, 2) == sum(seconds) / 2
 
 
 def test_the_to_target_table_claims_no_spread_for_a_single_seed():

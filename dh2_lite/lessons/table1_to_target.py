@@ -68,6 +68,17 @@ REFERENCE_STEPS_PER_SECOND = 361.0
 """One serial ``fast`` run on FetchPush on the idle 2-core reference machine (DEVELOPERS.md's
 measured cycle: 200 steps in 243 ms plus 40 updates in 311 ms). Used for estimates only."""
 
+PRESET_STEPS_PER_SECOND: dict[str, float] = {"fast": REFERENCE_STEPS_PER_SECOND, "paper": 156.5}
+"""Serial env steps per second of one run of each preset on the idle reference machine, for the
+estimates and the minutes the reports give: the ``paper`` preset's four layers of 512 make each update
+slower (``docs/results.md``, "The paper preset's speed"). Any other preset is taken at ``fast``'s."""
+
+
+def steps_per_second(preset: str) -> float:
+    """``PRESET_STEPS_PER_SECOND`` of ``preset``, or the ``fast`` preset's rate for one it does not list."""
+    return PRESET_STEPS_PER_SECOND.get(preset, REFERENCE_STEPS_PER_SECOND)
+
+
 ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("ddpg_her", "fast", tuple(FETCH_ENV_IDS)),
     ("dh2", "fast", tuple(FETCH_ENV_IDS)),
@@ -143,12 +154,13 @@ def read_rows(path: Path) -> list[dict]:
 
 
 def remaining_seconds(cells: list[TargetCell], runs_dir: Path, parallel: int) -> float:
-    """An upper bound on what is left: each cell's steps still to go up to its cap, at the reference rate."""
+    """An upper bound on what is left on the idle reference machine: each cell's steps still to go up to
+    its cap, at its preset's rate (``steps_per_second``)."""
     left = 0.0
     for cell in cells:
         history = _history(runs_dir / cell.name)
         done = history[-1]["env_steps"] if history else 0
-        left += max(0, cell.steps_cap - done) / REFERENCE_STEPS_PER_SECOND
+        left += max(0, cell.steps_cap - done) / steps_per_second(cell.preset)
     return left / max(1, parallel)
 
 
@@ -220,9 +232,11 @@ def run_to_target(
     done = {_row_key(row) for row in rows}
     todo = [cell for cell in cells if cell.key() not in done]
     hours = remaining_seconds(todo, runs_dir, parallel) / 3600
+    presets = sorted({cell.preset for cell in todo} or {"fast"})
+    rates = ", ".join(f"{steps_per_second(name):.0f} steps/s {name}" for name in presets)
     print(
         f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left, at most {hours:.2f} h "
-        f"at {REFERENCE_STEPS_PER_SECOND:.0f} steps/s, {parallel} at a time",
+        f"on an idle 2-core machine ({rates}), {parallel} at a time",
         file=sys.stderr,
         flush=True,
     )

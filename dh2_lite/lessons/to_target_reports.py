@@ -19,6 +19,7 @@ from dh2_lite.lessons.table1_to_target import (
     ROWS,
     TARGET_OF,
     read_rows,
+    steps_per_second,
 )
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
 
@@ -33,7 +34,7 @@ METHOD_NAMES = {"ddpg_her": "DDPG + HER", "dh2": "DH²", "dh2_bc": "DH² with cl
 
 def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
     """Time first, one sentence per task and measured row of ``planned``: how many seeds reached the
-    paper's number, after how many env steps (and how long on one idle core at the reference rate),
+    paper's number, after how many env steps (and how long on one idle core at its preset's rate),
     and the held-out success; or that no seed has, with the best selection test. One more sentence
     per task names the rows not measured yet.
 
@@ -52,17 +53,18 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
                 continue
             target = PAPER_TABLE_1[env_id][TARGET_OF[algo]]
             reached = _steps_to_target(group)
+            on_one_core = lambda steps, preset=preset: _on_one_core(steps, preset)  # noqa: E731
             if reached:
                 when = (
                     f"reached the paper's {target:.2f} on {len(reached)} of {len(group)} "
                     f"seed{'' if len(group) == 1 else 's'} after {_range(reached, '{:,}'.format)} "
-                    f"env steps ({_range(reached, _on_one_core)} of one idle core)"
+                    f"env steps ({_range(reached, on_one_core)} of one idle core)"
                 )
             else:
                 best = max(r["best_selection_success"] for r in group)
                 cap = group[0]["steps_cap"]
                 when = (
-                    f"not at the paper's {target:.2f} within {cap:,} env steps ({_on_one_core(cap)} of one "
+                    f"not at the paper's {target:.2f} within {cap:,} env steps ({on_one_core(cap)} of one "
                     f"idle core) on {len(group)} seed{'' if len(group) == 1 else 's'}; best test {best:.2f}"
                 )
             sentences.append(f"{env_id}, {name}: {when}; held-out success {_heldout(group)}.")
@@ -121,9 +123,9 @@ def _heldout(group: list[dict]) -> str:
     return f"{_mean(values):.2f}" + (f" ± {_std(values):.2f}" if len(values) > 1 else "")
 
 
-def _on_one_core(steps: int) -> str:
-    """``steps`` as time at ``REFERENCE_STEPS_PER_SECOND``: seconds, minutes or hours."""
-    seconds = steps / REFERENCE_STEPS_PER_SECOND
+def _on_one_core(steps: int, preset: str) -> str:
+    """``steps`` of ``preset`` as time at its rate (``steps_per_second``): seconds, minutes or hours."""
+    seconds = steps / steps_per_second(preset)
     if seconds < 90:
         return f"{seconds:.0f} s"
     return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
@@ -180,8 +182,9 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
 def plot_to_target(rows: list[dict], path: Path) -> None:
     """``table1_to_target.png``: per task, selection success against environment steps, each row's
     mean and its seeds' spread, the paper's numbers as dashed lines. The top axis reads the steps
-    as minutes of one idle core at ``REFERENCE_STEPS_PER_SECOND``: the budgets are steps, so the
-    minutes are the reference machine's, not those the rows were measured in."""
+    as minutes of one idle core at ``REFERENCE_STEPS_PER_SECOND``, the ``fast`` preset's rate: the
+    budgets are steps, so the minutes are the reference machine's, not those the rows were measured in
+    (the ``paper`` preset's rows take longer per step: ``steps_per_second``)."""
     from dh2_lite.plotting import figure_png, offscreen_figure, plot_mean_with_band
 
     tasks = [env_id for env_id in FETCH_ENV_IDS if any(row["env_id"] == env_id for row in rows)]
@@ -195,7 +198,9 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
         plot_mean_with_band(dict(sorted(runs.items())), x="env_steps", ax=ax, title=env_id)
         per_minute = 60 * REFERENCE_STEPS_PER_SECOND
         top = ax.secondary_xaxis("top", functions=(lambda s: s / per_minute, lambda m: m * per_minute))
-        top.set_xlabel(f"minutes of one idle core ({REFERENCE_STEPS_PER_SECOND:.0f} steps/s)", fontsize=8)
+        top.set_xlabel(
+            f"minutes of one idle core, preset fast ({REFERENCE_STEPS_PER_SECOND:.0f} steps/s)", fontsize=8
+        )
         for method, value in PAPER_TABLE_1[env_id].items():
             ax.axhline(value, linestyle="--", linewidth=1, color="grey")
             ax.text(
