@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import shlex
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -127,6 +130,33 @@ def test_reproduce_to_target_at_smoke_scale_records_each_cell_once(tmp_path):
     assert json.loads((tmp_path / "results" / "table1_to_target.json").read_text())["runs"] == rows
 
 
+@pytest.mark.slow
+def test_a_stopped_reproduce_names_itself_to_continue_and_its_cell_saved(tmp_path):
+    """A ``kill`` of a long ``reproduce``: the cell in training saves, and the last line says to run the
+    same reproduce again, not each cell's own ``train --resume``."""
+    runs = tmp_path / "runs"
+    command = [
+        sys.executable, "-m", "dh2_lite", "reproduce", "--to-target", "--tasks", "FetchReach-v4",
+        "--algos", "ddpg_her", "--presets", "smoke", "--cap", "FetchReach-v4=1000000", "--parallel", "1",
+        "--results", str(tmp_path / "results"), "--runs", str(runs),
+    ]  # fmt: skip
+    process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    cell = runs / "FetchReach-v4-ddpg_her-smoke-seed0"
+    deadline = time.monotonic() + 120
+    while not (cell / "checkpoint.pt").exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)  # the cell has trained an epoch
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=180)
+    lines = err.strip().splitlines()
+    assert process.returncode == 128 + signal.SIGTERM, err[-2000:]
+    assert lines[-1] == (
+        "reproduce stopped; the cells in training saved their runs: continue with python -m dh2_lite "
+        + shlex.join(command[3:])
+    ), lines[-3:]
+    assert any(line.startswith("saved after ") for line in lines), "the cell saved on its way out"
+    assert (cell / "replay_buffer.pt").exists(), "a resumable run"
+
+
 def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_is_missing():
     from dh2_lite.lessons.table1_to_target import REFERENCE_STEPS_PER_SECOND
     from dh2_lite.lessons.to_target_reports import headline_sentences
@@ -175,7 +205,9 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
 def test_the_estimate_of_what_is_left_takes_each_cell_at_its_presets_rate(tmp_path):
     from dh2_lite.lessons.table1_to_target import TargetCell, remaining_seconds, steps_per_second
 
-    cells = [TargetCell("FetchPush-v4", "dh2", name, 0, 1_000_000, 0.99) for name in ("fast", "paper", "smoke")]
+    cells = [
+        TargetCell("FetchPush-v4", "dh2", name, 0, 1_000_000, 0.99) for name in ("fast", "paper", "smoke")
+    ]
     seconds = [remaining_seconds([cell], tmp_path, 1) for cell in cells]
     assert seconds[0] == 1_000_000 / 361.0 and seconds[1] == 1_000_000 / steps_per_second("paper")
     assert seconds[1] > 2 * seconds[0] and seconds[2] == seconds[0], "smoke is not listed: fast's rate"

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import shlex
+import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from dh2_lite.checks import check_at_least, check_positive, check_seed, check_writable_folder
@@ -70,8 +73,39 @@ def run(args: argparse.Namespace) -> int:
         )
     check_writable_folder("--runs", args.runs)
     check_writable_folder("--results", args.results)
-    if args.to_target:
-        return _run_to_target(args)
+    with _stop_signal_as_interrupt() as stopped_by:
+        try:
+            return _run_to_target(args) if args.to_target else _run_ten_minutes(args)
+        except KeyboardInterrupt:
+            # Each cell in training saved on its own stop signal (reproduce sends SIGTERM to the rest);
+            # a teacher continues the table with this command, not with each cell's train command.
+            again = "python -m dh2_lite " + shlex.join(args.argv)
+            print(
+                f"reproduce stopped; the cells in training saved their runs: continue with {again}",
+                file=sys.stderr,
+            )
+            return 128 + stopped_by[0]
+
+
+@contextlib.contextmanager
+def _stop_signal_as_interrupt() -> Iterator[list[int]]:
+    """SIGTERM raises ``KeyboardInterrupt`` too, so that a ``kill`` stops the cells and writes the reports
+    as Ctrl-C does; yields [the number of the signal that stopped it] (SIGINT until one did)."""
+    stopped_by = [int(signal.SIGINT)]
+
+    def interrupt(number: int, frame) -> None:
+        stopped_by[0] = number
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield stopped_by
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run_ten_minutes(args: argparse.Namespace) -> int:
+    """``reproduce``: the 10-minute table, every cell under one budget in seconds per task."""
     # `is not None`: --seconds 0 must be refused by _budgets, not fall back to the default budgets
     one_budget = [f"{task}={args.seconds}" for task in args.tasks] if args.seconds is not None else []
     budgets = _budgets(one_budget or args.budget)
