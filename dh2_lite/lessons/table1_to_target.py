@@ -233,7 +233,7 @@ def run_to_target(
     todo = [cell for cell in cells if cell.key() not in done]
     hours = remaining_seconds(todo, runs_dir, parallel) / 3600
     presets = sorted({cell.preset for cell in todo} or {"fast"})
-    rates = ", ".join(f"{steps_per_second(name):.0f} steps/s {name}" for name in presets)
+    rates = ", ".join(f"{name} {steps_per_second(name):.0f} steps/s" for name in presets)
     print(
         f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left, at most {hours:.2f} h "
         f"on an idle 2-core machine ({rates}), {parallel} at a time",

@@ -7,6 +7,7 @@ report always says what the table holds, including what is not measured yet.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from dh2_lite.atomic_files import atomic_write_bytes
@@ -53,7 +54,7 @@ def headline_sentences(rows: list[dict], planned=ROWS) -> list[str]:
                 continue
             target = PAPER_TABLE_1[env_id][TARGET_OF[algo]]
             reached = _steps_to_target(group)
-            on_one_core = lambda steps, preset=preset: _on_one_core(steps, preset)  # noqa: E731
+            on_one_core = functools.partial(_on_one_core, preset=preset)
             if reached:
                 when = (
                     f"reached the paper's {target:.2f} on {len(reached)} of {len(group)} "
