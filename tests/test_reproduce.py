@@ -200,6 +200,9 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
     }
     assert "after 26,000 env steps (72 s of one idle core)" in said["fast"], said
     assert "after 26,000 env steps (3 min of one idle core)" in said["paper"], said
+    close = [paper, paper | {"seed": 1, "env_steps_to_target": 27_200}]
+    both = [s for s in headline_sentences(close) if s.startswith("FetchReach-v4, DH²")][0]
+    assert "after 26,000 to 27,200 env steps (3 min of one idle core)" in both, "not '3 min to 3 min'"
 
 
 def test_the_estimate_of_what_is_left_takes_each_cell_at_its_presets_rate(tmp_path):

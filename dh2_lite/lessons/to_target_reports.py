@@ -113,9 +113,9 @@ def _steps_or_best(row: dict) -> str:
 
 
 def _range(values: list[int], show) -> str:
-    """``show`` of the lowest of sorted ``values``, or "lowest to highest" where they differ."""
-    low, high = values[0], values[-1]
-    return show(low) if low == high else f"{show(low)} to {show(high)}"
+    """``show`` of the lowest of sorted ``values``, or "lowest to highest" where they show differently."""
+    low, high = show(values[0]), show(values[-1])
+    return low if low == high else f"{low} to {high}"
 
 
 def _heldout(group: list[dict]) -> str:
