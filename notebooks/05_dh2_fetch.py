@@ -268,8 +268,9 @@ else:
 # %% [markdown]
 # ## Watch it
 #
-# The DH² policy that ships for each task (`pretrained/`, trained with the `fast` preset;
-# `python -m dh2_lite show TASK` does the same from a terminal), then the shipped
+# The paper's DH² (`dh2`: the demonstration buffer, no cloning) as it ships for each task
+# (`pretrained/`, trained with the `fast` preset; `python -m dh2_lite show TASK` does the
+# same from a terminal, and `--algo dh2_bc` shows DH² with cloning), then the shipped
 # baseline on `ENV_ID`, where one ships. Under each video: its success when it was
 # recorded, on 100 held-out episodes (not those it was chosen on), and just now, on the
 # few episodes you watched. Few
@@ -282,7 +283,7 @@ from dh2_lite.run.pretrained import shipped_policy
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
 
 tasks = FETCH_ENV_IDS[:1] if SMOKE else FETCH_ENV_IDS  # smoke mode: one task, one tiny episode
-shown = [(env_id, "dh2_bc") for env_id in tasks] + [(ENV_ID, "ddpg_her")]
+shown = [(env_id, "dh2") for env_id in tasks] + [(ENV_ID, "ddpg_her")]
 for env_id, algo in shown:
     policy = shipped_policy(env_id, algo)
     if not policy.exists():
@@ -297,7 +298,8 @@ for env_id, algo in shown:
     )
 
 # %% [markdown]
-# With `TRAIN = True`, the DH² agent this notebook trained, on a test episode.
+# With `TRAIN = True`, the agent this notebook trained (DH² with cloning, `dh2_bc`), on a
+# test episode.
 
 # %%
 from dh2_lite.tasks.rendering import show_video

@@ -40,7 +40,9 @@ def add_subcommand(subparsers) -> None:
         "env", metavar="ENV", help="FetchReach-v4, FetchPush-v4, FetchPickAndPlace-v4, FetchSlide-v4"
     )
     parser.add_argument(
-        "--algo", default="dh2_bc", help="a shipped method: dh2_bc (default; DH² with cloning) or ddpg_her"
+        "--algo",
+        default="dh2",
+        help="a shipped method: dh2 (default; the paper's DH²), dh2_bc (DH² with cloning) or ddpg_her",
     )
     parser.add_argument("--out", type=Path, help="the video (.mp4 or .gif; default ENV-ALGO.mp4)")
     parser.add_argument("--episodes", type=int, default=3, help="episodes to render (default 3)")

@@ -22,7 +22,7 @@ SHOW_SEED = 2_000_000
 
 def show_policy(
     env_id: str,
-    algo: str = "dh2_bc",
+    algo: str = "dh2",
     episodes: int = 3,
     out: str | os.PathLike | None = None,
     size: int = 320,
