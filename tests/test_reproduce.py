@@ -153,7 +153,13 @@ def test_a_stopped_reproduce_names_itself_to_continue_and_its_cell_saved(tmp_pat
         "reproduce stopped; the cells in training saved their runs: continue with python -m dh2_lite "
         + shlex.join(command[3:])
     ), lines[-3:]
-    assert any(line.startswith("saved after ") for line in lines), "the cell saved on its way out"
+    saved = [line for line in lines if line.startswith("saved after ")]
+    assert saved and all(
+        line.endswith("continue with python -m dh2_lite " + shlex.join(command[3:])) for line in saved
+    ), (
+        "the cell saved on its way out, and names reproduce to continue, not its own train",
+        saved,
+    )
     assert (cell / "replay_buffer.pt").exists(), "a resumable run"
 
 

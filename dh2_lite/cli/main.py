@@ -26,7 +26,7 @@ import zipfile
 import zlib
 
 from dh2_lite.errors import NoSpaceLeft, RankLost, UserError, first_line, is_full_disk
-from dh2_lite.run.interrupts import TrainingInterrupted
+from dh2_lite.run.interrupts import CONTINUE_WITH, TrainingInterrupted
 from dh2_lite.tasks.gl_backend import check_backend
 
 # Modules that contribute subcommands, in the order `--help` lists them.
@@ -66,7 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def resume_command(argv: list[str]) -> str:
-    """The command line that continues an interrupted ``train``: the same one, with ``--resume``."""
+    """The command line that continues an interrupted ``train``: the same one, with ``--resume``, or the
+    parent command's (``CONTINUE_WITH``) where one started it."""
+    if os.environ.get(CONTINUE_WITH):
+        return os.environ[CONTINUE_WITH]
     arguments = list(argv) + ([] if "--resume" in argv else ["--resume"])
     return "python -m dh2_lite " + shlex.join(arguments)
 

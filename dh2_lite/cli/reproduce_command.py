@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
+import os
 import shlex
 import signal
 import sys
@@ -21,6 +22,7 @@ from dh2_lite.lessons.reproduction import (
     run_cells,
     write_reports,
 )
+from dh2_lite.run.interrupts import CONTINUE_WITH
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
 
 
@@ -73,13 +75,13 @@ def run(args: argparse.Namespace) -> int:
         )
     check_writable_folder("--runs", args.runs)
     check_writable_folder("--results", args.results)
-    with _stop_signal_as_interrupt() as stopped_by:
+    again = "python -m dh2_lite " + shlex.join(args.argv)
+    # A cell's train, stopped, names this command to continue: a teacher continues the table, not a cell.
+    with _stop_signal_as_interrupt() as stopped_by, _environment(CONTINUE_WITH, again):
         try:
             return _run_to_target(args) if args.to_target else _run_ten_minutes(args)
         except KeyboardInterrupt:
-            # Each cell in training saved on its own stop signal (reproduce sends SIGTERM to the rest);
-            # a teacher continues the table with this command, not with each cell's train command.
-            again = "python -m dh2_lite " + shlex.join(args.argv)
+            # Each cell in training saved on its own stop signal (reproduce sends SIGTERM to the rest).
             print(
                 f"reproduce stopped; the cells in training saved their runs: continue with {again}",
                 file=sys.stderr,
@@ -102,6 +104,20 @@ def _stop_signal_as_interrupt() -> Iterator[list[int]]:
         yield stopped_by
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def _environment(name: str, value: str) -> Iterator[None]:
+    """``name=value`` in this process's environment (and so its children's) within the block."""
+    before = os.environ.get(name)
+    os.environ[name] = value
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = before
 
 
 def _run_ten_minutes(args: argparse.Namespace) -> int:

@@ -20,6 +20,10 @@ import signal
 import threading
 from collections.abc import Iterator
 
+CONTINUE_WITH = "DH2_LITE_CONTINUE_WITH"
+"""An environment variable a parent command sets for the ``train`` processes it starts (``reproduce``
+sets its own command line): an interrupted ``train`` then names it as the way to continue."""
+
 
 class StopFlag:
     """Set when a stop signal arrived; ``signal_number`` says which (``signal.SIGINT``...)."""
