@@ -147,7 +147,8 @@ def plot_mean_with_band(
     for label, runs in runs_by_label.items():
         grid, mean, low, high = mean_and_band(runs, x, y, band=band)
         colour = (colours or {}).get(label)
-        (line,) = ax.plot(grid / scale, mean, label=f"{label} (mean of {len(runs)} seeds)", color=colour)
+        seeds = f"mean of {len(runs)} seeds" if len(runs) > 1 else "one seed"
+        (line,) = ax.plot(grid / scale, mean, label=f"{label} ({seeds})", color=colour)
         ax.fill_between(grid / scale, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
     _label_x(ax, x)
     ax.set_ylabel(y.replace("_", " ") + f"\n(band: {what})")

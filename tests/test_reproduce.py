@@ -211,6 +211,20 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
     assert "after 26,000 to 27,200 env steps (3 min of one idle core)" in both, "not '3 min to 3 min'"
 
 
+def test_each_row_of_the_figure_keeps_one_colour_in_every_panel():
+    from dh2_lite.lessons.to_target_reports import row_colours
+    from dh2_lite.plotting import ALGORITHM_COLOURS
+
+    rows = [
+        {"env_id": env_id, "algo": algo, "preset": preset}
+        for env_id in ("FetchReach-v4", "FetchPush-v4")
+        for algo, preset in (("ddpg_her", "fast"), ("dh2", "fast"), ("dh2_bc", "fast"), ("dh2", "paper"))
+    ]
+    colours = row_colours(rows)
+    assert colours["dh2 (fast)"] == ALGORITHM_COLOURS["dh2"] and colours["ddpg_her (fast)"] == "C1"
+    assert len(set(colours.values())) == 4, f"the paper preset's dh2 is told from the fast one: {colours}"
+
+
 def test_the_estimate_of_what_is_left_takes_each_cell_at_its_presets_rate(tmp_path):
     from dh2_lite.lessons.table1_to_target import TargetCell, remaining_seconds, steps_per_second
 

@@ -180,6 +180,19 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
     return "\n".join(lines)
 
 
+def row_colours(rows: list[dict]) -> dict[str, str]:
+    """The figure's colour of each row of the table ("dh2 (fast)" → "C0"), the same in every panel:
+    its method's (``plotting.ALGORITHM_COLOURS``) at the ``fast`` preset, C4 at any other."""
+    from dh2_lite.plotting import ALGORITHM_COLOURS
+
+    return {
+        f"{row['algo']} ({row['preset']})": ALGORITHM_COLOURS.get(row["algo"], "C5")
+        if row["preset"] == "fast"
+        else "C4"
+        for row in rows
+    }
+
+
 def plot_to_target(rows: list[dict], path: Path) -> None:
     """``table1_to_target.png``: per task, selection success against environment steps, each row's
     mean and its seeds' spread, the paper's numbers as dashed lines. The top axis reads the steps
@@ -189,6 +202,7 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
     from dh2_lite.plotting import figure_png, offscreen_figure, plot_mean_with_band
 
     tasks = [env_id for env_id in FETCH_ENV_IDS if any(row["env_id"] == env_id for row in rows)]
+    colours = row_colours(rows)
     figure, axes = offscreen_figure(max(1, len(tasks)), figsize=(4.6 * max(1, len(tasks)), 3.6))
     for ax, env_id in zip(axes, tasks):
         runs: dict[str, list[list[dict]]] = {}
@@ -196,7 +210,7 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
             history = row_curve(row) if row["env_id"] == env_id else []  # kept in the table: runs/ is not
             if history:
                 runs.setdefault(f"{row['algo']} ({row['preset']})", []).append(history)
-        plot_mean_with_band(dict(sorted(runs.items())), x="env_steps", ax=ax, title=env_id)
+        plot_mean_with_band(dict(sorted(runs.items())), x="env_steps", ax=ax, title=env_id, colours=colours)
         per_minute = 60 * REFERENCE_STEPS_PER_SECOND
         top = ax.secondary_xaxis("top", functions=(lambda s: s / per_minute, lambda m: m * per_minute))
         top.set_xlabel(
