@@ -203,10 +203,10 @@ def test_two_workers_write_a_checkpoint_eval_loads_and_a_killed_run_resumes(tmp_
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     steps = [row["env_steps"] for row in history(killed)]
     # Seen once (17 December 2026, a loaded machine): [400, 800] after a resume to 1,200 that
-    # exited 0. The kill had come between rank 0's buffer write at 1,200 and its checkpoint's, so
-    # the resumed run's budget was met at its start and it never logged the test pending at 1,200
-    # (fixed; test_pipeline's budget-already-met test makes that state on purpose). What it
-    # printed and the files' times are in the message, should it happen again.
+    # exited 0. What fits it: the kill came between rank 0's buffer write at 1,200 and its
+    # checkpoint's, so the resumed run's budget was met at its start and it never logged the test
+    # pending at 1,200 (fixed; test_pipeline's budget-already-met test makes that state on purpose).
+    # What it printed and the files' times are in the message, should it happen again.
     moments = {path.name: path.stat().st_mtime for path in killed.iterdir()}
     said = (resumed.stdout[-500:], resumed.stderr[-1500:])
     assert steps == sorted(steps) and steps[-1] >= saved + 800, (steps, said, moments)
