@@ -1,8 +1,10 @@
 """What limits FetchSlide: where a policy's episodes fail, by goal distance and by failure kind.
 
-    python bench/bench_slide_limits.py                      # the shipped dh2 and ddpg_her, and the expert
+    python bench/bench_slide_limits.py         # the shipped dh2, dh2_bc and ddpg_her, and the expert
     python bench/bench_slide_limits.py --policy runs/x/checkpoint.pt --episodes 200
     python bench/bench_slide_limits.py --clone 3000   # also: behaviour cloning alone, 3,000 updates
+    python bench/bench_slide_limits.py --policy pretrained/FetchSlide-v4-dh2.json \\
+        --demos runs/table1/demos-FetchSlide-v4.npz   # its actions beside the planner's
 
 For each policy it plays ``--episodes`` fresh episodes (seeds 3,000,000 and up, so
 neither training nor the usual tests saw them) and sorts every episode into one kind:
@@ -17,6 +19,12 @@ It prints success by initial puck-goal distance (bins of 10 cm) and the share of
 failure kind, which says which fix would pay most: a policy that leaves most pucks
 ``untouched`` needs exploration or demonstrations, one that leaves them ``short`` needs
 a harder push than it has learned (or than the arm can give), ``aside`` needs aim.
+
+It also counts, for near goals (under ``FAR`` m) and far ones, the steps of an episode whose
+planar action is at full strength (``|a_xy| > 0.9``, the gripper moving at about its top speed),
+and ``--demos FILE`` counts the same in a demonstration file's episodes: whether a policy that
+stops short already pushes as hard as the arm allows (then the action penalty ``action_l2`` is not
+what holds it back) or holds back.
 """
 
 from __future__ import annotations
@@ -37,6 +45,26 @@ GOAL_RADIUS = 0.05
 """FetchSlide's ``distance_threshold``: success is the puck within 5 cm of the goal."""
 BINS = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7, 1.0)
 """Edges of the puck-to-goal distance bins, in metres (goals lie 0.3–0.6 m or so away)."""
+FAR = 0.6
+"""Goals at least this far (m) from the puck's start count as far in the action counts."""
+FULL_STRENGTH = 0.9
+"""A planar action (x, y) of at least this norm counts as full strength (the actions lie in [-1, 1])."""
+
+
+def full_strength_steps(actions: np.ndarray) -> np.ndarray:
+    """Per episode, the steps whose planar action is at full strength: ``actions`` (N, T, A) → (N,)."""
+    return (np.linalg.norm(actions[:, :, :2], axis=2) > FULL_STRENGTH).sum(axis=1)
+
+
+def print_strength(distances: np.ndarray, actions: np.ndarray) -> None:
+    """Mean full-strength steps of the near and far episodes: ``distances`` (N,), ``actions`` (N, T, A)."""
+    steps = full_strength_steps(actions)
+    for name, inside in (("near", distances < FAR), ("far", distances >= FAR)):
+        if inside.any():
+            print(
+                f"  {name} goals ({inside.sum()} episodes): {steps[inside].mean():.1f} steps at full "
+                f"strength (|a_xy| > {FULL_STRENGTH})"
+            )
 
 
 def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
@@ -59,12 +87,13 @@ def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
 def measure(name: str, policy_for_episode, episodes: int) -> None:
     """Play the episodes, then print success per distance bin and the failure kinds."""
     env = make_env(ENV_ID)
-    distances, kinds = [], []
+    distances, kinds, actions = [], [], []
     for i in range(episodes):
         episode = run_episode(env, policy_for_episode(), SEED + i)
         puck = episode.achieved_goal  # FetchSlide's achieved goal is the puck's position
         distances.append(float(np.linalg.norm(episode.desired_goal[0, :2] - puck[0, :2])))
         kinds.append(failure_kind(puck, episode.desired_goal[0]))
+        actions.append(episode.action)
     env.close()
     distances, kinds = np.array(distances), np.array(kinds)
     counts = Counter(kinds.tolist())
@@ -79,6 +108,7 @@ def measure(name: str, policy_for_episode, episodes: int) -> None:
                 f"success {np.mean(kinds[inside] == 'success'):.2f}, "
                 f"short {np.mean(kinds[inside] == 'short'):.2f}"
             )
+    print_strength(distances, np.array(actions))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
         metavar="UPDATES",
         help="also clone 100 scripted demonstrations (as reproduce records them) with this many updates",
     )
+    parser.add_argument(
+        "--demos", type=Path, help="also count the full-strength steps of a demonstration file's episodes"
+    )
     args = parser.parse_args(argv)
     from dh2_lite.run.pretrained import shipped_policy
     from dh2_lite.run.trained_policy import load_agent
@@ -110,8 +143,15 @@ def main(argv: list[str] | None = None) -> int:
         )
         measure(f"behaviour cloning alone ({args.clone} updates)", lambda: cloned.agent.act, args.episodes)
 
-    paths = args.policy or [shipped_policy(ENV_ID, "dh2_bc"), shipped_policy(ENV_ID, "ddpg_her")]
+    paths = args.policy or [shipped_policy(ENV_ID, algo) for algo in ("dh2", "dh2_bc", "ddpg_her")]
     print(f"{ENV_ID}, seeds from {SEED}")
+    if args.demos:
+        from dh2_lite.demos.demo_file import load_demonstrations
+
+        demos = load_demonstrations(args.demos)
+        distances = np.linalg.norm(demos.desired_goal[:, 0, :2] - demos.achieved_goal[:, 0, :2], axis=1)
+        print(f"\n{args.demos}: {len(distances)} demonstrations, success {demos.success.mean():.2f}")
+        print_strength(distances, demos.action)
     if not args.policy:
 
         def fresh_expert():
