@@ -21,7 +21,7 @@ failure kind, which says which fix would pay most: a policy that leaves most puc
 a harder push than it has learned (or than the arm can give), ``aside`` needs aim.
 
 It also counts, for near goals (under ``FAR`` m) and far ones, the steps of an episode whose
-planar action is at full strength (``|a_xy| > 0.9``, the gripper moving at about its top speed),
+planar action is at full strength (``|a_xy| > 0.9``: close to the largest move an action asks for),
 and ``--demos FILE`` counts the same in a demonstration file's episodes: whether a policy that
 stops short already pushes as hard as the arm allows (then the action penalty ``action_l2`` is not
 what holds it back) or holds back.
