@@ -21,10 +21,10 @@ failure kind, which says which fix would pay most: a policy that leaves most puc
 a harder push than it has learned (or than the arm can give), ``aside`` needs aim.
 
 It also counts, for near goals (under ``FAR`` m) and far ones, the steps of an episode whose
-planar action is at full strength (``|a_xy| > 0.9``: close to the largest move an action asks for),
-and ``--demos FILE`` counts the same in a demonstration file's episodes: whether a policy that
-stops short already pushes as hard as the arm allows (then the action penalty ``action_l2`` is not
-what holds it back) or holds back.
+planar action is at full strength (``|a_xy| > 0.9``: close to the largest move an action asks for)
+and the puck's launch speed (its fastest move in one step), and ``--demos FILE`` gives the same for
+a demonstration file's episodes: whether a policy that stops short holds back (the action penalty
+``action_l2`` pulls actions toward zero), or moves hard and still strikes the puck more softly.
 """
 
 from __future__ import annotations
@@ -56,14 +56,21 @@ def full_strength_steps(actions: np.ndarray) -> np.ndarray:
     return (np.linalg.norm(actions[:, :, :2], axis=2) > FULL_STRENGTH).sum(axis=1)
 
 
-def print_strength(distances: np.ndarray, actions: np.ndarray) -> None:
-    """Mean full-strength steps of the near and far episodes: ``distances`` (N,), ``actions`` (N, T, A)."""
-    steps = full_strength_steps(actions)
+def launch_speed(pucks: np.ndarray) -> np.ndarray:
+    """Per episode, the puck's fastest planar move in one step (m per step): ``pucks`` (N, T+1, 3) → (N,).
+    How hard it was struck: the puck only slows once it slides free."""
+    return np.linalg.norm(np.diff(pucks[:, :, :2], axis=1), axis=2).max(axis=1)
+
+
+def print_strength(distances: np.ndarray, actions: np.ndarray, pucks: np.ndarray) -> None:
+    """For the near and the far episodes: the mean full-strength steps and the puck's mean launch speed.
+    ``distances`` (N,), ``actions`` (N, T, A), ``pucks`` (N, T+1, 3) the puck's positions."""
+    steps, speed = full_strength_steps(actions), launch_speed(pucks)
     for name, inside in (("near", distances < FAR), ("far", distances >= FAR)):
         if inside.any():
             print(
                 f"  {name} goals ({inside.sum()} episodes): {steps[inside].mean():.1f} steps at full "
-                f"strength (|a_xy| > {FULL_STRENGTH})"
+                f"strength (|a_xy| > {FULL_STRENGTH}); the puck launched at {speed[inside].mean():.3f} m/step"
             )
 
 
@@ -87,13 +94,14 @@ def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
 def measure(name: str, policy_for_episode, episodes: int) -> None:
     """Play the episodes, then print success per distance bin and the failure kinds."""
     env = make_env(ENV_ID)
-    distances, kinds, actions = [], [], []
+    distances, kinds, actions, pucks = [], [], [], []
     for i in range(episodes):
         episode = run_episode(env, policy_for_episode(), SEED + i)
         puck = episode.achieved_goal  # FetchSlide's achieved goal is the puck's position
         distances.append(float(np.linalg.norm(episode.desired_goal[0, :2] - puck[0, :2])))
         kinds.append(failure_kind(puck, episode.desired_goal[0]))
         actions.append(episode.action)
+        pucks.append(puck)
     env.close()
     distances, kinds = np.array(distances), np.array(kinds)
     counts = Counter(kinds.tolist())
@@ -108,7 +116,7 @@ def measure(name: str, policy_for_episode, episodes: int) -> None:
                 f"success {np.mean(kinds[inside] == 'success'):.2f}, "
                 f"short {np.mean(kinds[inside] == 'short'):.2f}"
             )
-    print_strength(distances, np.array(actions))
+    print_strength(distances, np.array(actions), np.array(pucks))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         demos = load_demonstrations(args.demos)
         distances = np.linalg.norm(demos.desired_goal[:, 0, :2] - demos.achieved_goal[:, 0, :2], axis=1)
         print(f"\n{args.demos}: {len(distances)} demonstrations, success {demos.success.mean():.2f}")
-        print_strength(distances, demos.action)
+        print_strength(distances, demos.action, demos.achieved_goal)
     if not args.policy:
 
         def fresh_expert():
