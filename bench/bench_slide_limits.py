@@ -22,7 +22,8 @@ a harder push than it has learned (or than the arm can give), ``aside`` needs ai
 
 It also counts, for near goals (under ``FAR`` m) and far ones, the steps of an episode whose
 planar action is at full strength (``|a_xy| > 0.9``: close to the largest move an action asks for)
-and the puck's launch speed (its fastest move in one step), and ``--demos FILE`` gives the same for
+the gripper's speed in the step it first moves the puck, and the puck's launch speed (its fastest
+move in one step), and ``--demos FILE`` gives the same for
 a demonstration file's episodes: whether a policy that stops short holds back (the action penalty
 ``action_l2`` pulls actions toward zero), or moves hard and still strikes the puck more softly.
 """
@@ -62,15 +63,32 @@ def launch_speed(pucks: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(pucks[:, :, :2], axis=1), axis=2).max(axis=1)
 
 
-def print_strength(distances: np.ndarray, actions: np.ndarray, pucks: np.ndarray) -> None:
-    """For the near and the far episodes: the mean full-strength steps and the puck's mean launch speed.
-    ``distances`` (N,), ``actions`` (N, T, A), ``pucks`` (N, T+1, 3) the puck's positions."""
+def gripper_speed_at_contact(grippers: np.ndarray, pucks: np.ndarray) -> np.ndarray:
+    """Per episode, the gripper's planar move (m per step) in the step the puck first moves 1 mm, NaN
+    where it never does: ``grippers`` and ``pucks`` (N, T+1, 3) positions → (N,). A strike meets the
+    puck fast; a push from close by meets it slowly."""
+    puck_moves = np.linalg.norm(np.diff(pucks[:, :, :2], axis=1), axis=2) > 0.001  # (N, T)
+    gripper_moves = np.linalg.norm(np.diff(grippers[:, :, :2], axis=1), axis=2)
+    first = puck_moves.argmax(axis=1)
+    speed = gripper_moves[np.arange(len(first)), first]
+    return np.where(puck_moves.any(axis=1), speed, np.nan)
+
+
+def print_strength(
+    distances: np.ndarray, actions: np.ndarray, pucks: np.ndarray, grippers: np.ndarray
+) -> None:
+    """For the near and the far episodes: the mean full-strength steps, the gripper's speed when it
+    meets the puck and the puck's launch speed. ``distances`` (N,), ``actions`` (N, T, A), ``pucks``
+    and ``grippers`` (N, T+1, 3) positions (the gripper's are the observation's first three)."""
     steps, speed = full_strength_steps(actions), launch_speed(pucks)
+    contact = gripper_speed_at_contact(grippers, pucks)
     for name, inside in (("near", distances < FAR), ("far", distances >= FAR)):
         if inside.any():
             print(
                 f"  {name} goals ({inside.sum()} episodes): {steps[inside].mean():.1f} steps at full "
-                f"strength (|a_xy| > {FULL_STRENGTH}); the puck launched at {speed[inside].mean():.3f} m/step"
+                f"strength (|a_xy| > {FULL_STRENGTH}); the gripper met the puck at "
+                f"{np.nanmean(contact[inside]):.3f} m/step; the puck launched at "
+                f"{speed[inside].mean():.3f} m/step"
             )
 
 
@@ -94,7 +112,7 @@ def failure_kind(puck: np.ndarray, goal: np.ndarray) -> str:
 def measure(name: str, policy_for_episode, episodes: int) -> None:
     """Play the episodes, then print success per distance bin and the failure kinds."""
     env = make_env(ENV_ID)
-    distances, kinds, actions, pucks = [], [], [], []
+    distances, kinds, actions, pucks, grippers = [], [], [], [], []
     for i in range(episodes):
         episode = run_episode(env, policy_for_episode(), SEED + i)
         puck = episode.achieved_goal  # FetchSlide's achieved goal is the puck's position
@@ -102,6 +120,7 @@ def measure(name: str, policy_for_episode, episodes: int) -> None:
         kinds.append(failure_kind(puck, episode.desired_goal[0]))
         actions.append(episode.action)
         pucks.append(puck)
+        grippers.append(episode.observation[:, :3])  # Fetch's observation starts with the gripper's position
     env.close()
     distances, kinds = np.array(distances), np.array(kinds)
     counts = Counter(kinds.tolist())
@@ -116,7 +135,7 @@ def measure(name: str, policy_for_episode, episodes: int) -> None:
                 f"success {np.mean(kinds[inside] == 'success'):.2f}, "
                 f"short {np.mean(kinds[inside] == 'short'):.2f}"
             )
-    print_strength(distances, np.array(actions), np.array(pucks))
+    print_strength(distances, np.array(actions), np.array(pucks), np.array(grippers))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         demos = load_demonstrations(args.demos)
         distances = np.linalg.norm(demos.desired_goal[:, 0, :2] - demos.achieved_goal[:, 0, :2], axis=1)
         print(f"\n{args.demos}: {len(distances)} demonstrations, success {demos.success.mean():.2f}")
-        print_strength(distances, demos.action, demos.achieved_goal)
+        print_strength(distances, demos.action, demos.achieved_goal, demos.observation[:, :, :3])
     if not args.policy:
 
         def fresh_expert():
