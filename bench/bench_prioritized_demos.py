@@ -40,11 +40,11 @@ from pathlib import Path
 from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.errors import UserError
 from dh2_lite.json_output import to_json
+from dh2_lite.lessons.cell_progress import run_history
 from dh2_lite.lessons.curve_noise import spread_after_target
 from dh2_lite.lessons.reproduction import (
     _demonstrations,
     _die_with_parent,
-    _history,
     _python,
     evaluate_run,
     holds_saved_run,
@@ -142,7 +142,7 @@ def train_command(cell: PriorityCell, run_dir: Path, demos: Path) -> list[str]:
 def test_cell(cell: PriorityCell, run_dir: Path) -> dict:
     """The finished cell's row: its curve, time to its target, success on the held-out episodes."""
     heldout = evaluate_run(run_dir, REPORT_EPISODES, REPORT_SEED, cell.name)
-    history = _history(run_dir)
+    history = run_history(run_dir)
     reached = time_to_target(history, TARGETS[cell.env_id])
     last = history[-1]
     return {

@@ -120,6 +120,11 @@ def _environment(name: str, value: str) -> Iterator[None]:
             os.environ[name] = before
 
 
+def _bars_shown(args: argparse.Namespace) -> bool:
+    """A bar over each cell in training: on a terminal, unless ``--no-progress`` (a log file gets none)."""
+    return args.progress and sys.stderr.isatty()
+
+
 def _run_ten_minutes(args: argparse.Namespace) -> int:
     """``reproduce``: the 10-minute table, every cell under one budget in seconds per task."""
     # `is not None`: --seconds 0 must be refused by _budgets, not fall back to the default budgets
@@ -133,7 +138,7 @@ def _run_ten_minutes(args: argparse.Namespace) -> int:
     args.runs.mkdir(parents=True, exist_ok=True)
     command = "python -m dh2_lite " + shlex.join(args.argv)
     try:
-        run_cells(cells, args.runs, args.results, args.parallel, args.eval_episodes)
+        run_cells(cells, args.runs, args.results, args.parallel, args.eval_episodes, _bars_shown(args))
     finally:
         write_reports(args.results, command.strip())
     print(f"wrote {args.results / 'table1.json'}, table1.md and table1.png")
@@ -199,6 +204,7 @@ def _run_to_target(args: argparse.Namespace) -> int:
             table,
             args.parallel,
             args.eval_episodes,
+            _bars_shown(args),
         )
     finally:
         write_to_target_reports(table, command)
@@ -244,4 +250,10 @@ def add_subcommand(subparsers) -> None:
     )
     parser.add_argument("--results", type=Path, default=Path("results"), help="where table1.* go")
     parser.add_argument("--runs", type=Path, default=Path("runs/table1"), help="the runs' folders")
+    parser.add_argument(
+        "--no-progress",
+        dest="progress",
+        action="store_false",
+        help="no bar over each cell in training (there is none when stderr is not a terminal)",
+    )
     parser.set_defaults(func=run)

@@ -37,6 +37,7 @@ from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.checks import check_regular_file
 from dh2_lite.errors import UserError, first_line
 from dh2_lite.json_output import to_json
+from dh2_lite.lessons.cell_progress import CellBars, run_history
 from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, group_over_seeds
 from dh2_lite.rl.config import DEMONSTRATION_ALGORITHMS
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
@@ -246,21 +247,21 @@ def _demonstrations(env_id: str, runs_dir: Path) -> Path:
     return path
 
 
-def _history(run_dir: Path) -> list[dict]:
-    path = run_dir / "metrics.jsonl"
-    if not path.exists():
-        return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
 def run_cells(
-    cells: list[Cell], runs_dir: Path, results_dir: Path, parallel: int, eval_episodes: int
+    cells: list[Cell],
+    runs_dir: Path,
+    results_dir: Path,
+    parallel: int,
+    eval_episodes: int,
+    progress: bool = False,
 ) -> None:
-    """Train and test every unfinished cell, ``parallel`` at a time; each finished one is recorded at once."""
+    """Train and test every unfinished cell, ``parallel`` at a time; each finished one is recorded at once.
+    ``progress``: a bar over each cell in training (``lessons.cell_progress``)."""
     table = results_dir / "table1.json"
     rows = _read_rows(table)
     todo = [cell for cell in cells if not _finished(rows, cell)]
-    print(f"{len(cells) - len(todo)} of {len(cells)} cells already done; {len(todo)} to run", file=sys.stderr)
+    bars = CellBars(progress)
+    bars.say(f"{len(cells) - len(todo)} of {len(cells)} cells already done; {len(todo)} to run")
     demos = {
         cell.env_id: _demonstrations(cell.env_id, runs_dir)
         for cell in todo
@@ -273,15 +274,18 @@ def run_cells(
             while queue and len(running) < parallel:
                 cell = queue.pop(0)
                 run_dir = runs_dir / cell.name
-                print(f"training {cell.name} ({cell.budget_s:.0f} s)", file=sys.stderr, flush=True)
+                bars.say(f"training {cell.name} ({cell.budget_s:.0f} s)")
                 command = _train_command(
                     cell, run_dir, demos.get(cell.env_id) if cell.algo in DEMONSTRATION_ALGORITHMS else None
                 )
                 process = subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=_die_with_parent)
                 running[process] = cell
+                bars.start(cell.name, run_dir, cell.budget_s, key="wall_seconds")
             time.sleep(1.0)
+            bars.refresh()
             for process in [p for p in running if p.poll() is not None]:
                 cell = running.pop(process)
+                bars.finish(cell.name)
                 if process.returncode != 0:
                     raise UserError(
                         f"training {cell.name} stopped with exit code {process.returncode}; run the same "
@@ -290,8 +294,9 @@ def run_cells(
                 row = _test(cell, runs_dir / cell.name, eval_episodes)
                 rows = _read_rows(table) + [row]
                 atomic_write_bytes(table, (to_json({"runs": rows}, indent=1) + "\n").encode())
-                print(f"done {cell.name}: success {row['success_rate']:.2f}", file=sys.stderr, flush=True)
+                bars.say(f"done {cell.name}: success {row['success_rate']:.2f}")
     finally:
+        bars.close()
         for process in running:  # Ctrl-C: each train saves and stops on its own SIGINT; SIGTERM the rest
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
@@ -301,7 +306,7 @@ def run_cells(
 
 def _test(cell: Cell, run_dir: Path, episodes: int) -> dict:
     measured = evaluate_run(run_dir, episodes, 0, cell.name)
-    history = _history(run_dir)
+    history = run_history(run_dir)
     return {
         "env_id": cell.env_id,
         "algo": cell.algo,
@@ -377,7 +382,7 @@ def row_curve(row: dict) -> list[dict]:
             {"env_steps": steps, "wall_seconds": seconds, "success_rate": success}
             for steps, seconds, success in row["curve"]
         ]
-    return _history(Path(row["run"]))
+    return run_history(Path(row["run"]))
 
 
 def plot_table(rows: list[dict], path: Path) -> None:

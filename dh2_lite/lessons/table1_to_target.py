@@ -28,7 +28,6 @@ The table's reports (Markdown, figure, the lessons' sentences) are ``lessons.to_
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,11 +37,11 @@ from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.errors import UserError
 from dh2_lite.json_output import to_json
 from dh2_lite.lessons import reproduction
+from dh2_lite.lessons.cell_progress import CellBars, run_history
 from dh2_lite.lessons.reproduction import (
     SERIAL_CELLS,
     _demonstrations,
     _die_with_parent,
-    _history,
     _python,
     evaluate_run,
     holds_saved_run,
@@ -158,7 +157,7 @@ def remaining_seconds(cells: list[TargetCell], runs_dir: Path, parallel: int) ->
     its cap, at its preset's rate (``steps_per_second``)."""
     left = 0.0
     for cell in cells:
-        history = _history(runs_dir / cell.name)
+        history = run_history(runs_dir / cell.name)
         done = history[-1]["env_steps"] if history else 0
         left += max(0, cell.steps_cap - done) / steps_per_second(cell.preset)
     return left / max(1, parallel)
@@ -187,7 +186,7 @@ def time_to_target(history: list[dict], target: float) -> dict | None:
 def _test(cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES) -> dict:
     """The finished cell's row: time to target from its curve, success on ``episodes`` held-out episodes."""
     heldout = evaluate_run(run_dir, episodes, REPORT_SEED, cell.name)
-    history = _history(run_dir)
+    history = run_history(run_dir)
     reached = time_to_target(history, cell.target)
     last = history[-1] if history else {"env_steps": 0, "wall_seconds": 0.0}
     return {
@@ -219,10 +218,12 @@ def run_to_target(
     table: Path,
     parallel: int = 1,
     report_episodes: int = REPORT_EPISODES,
+    progress: bool = False,
 ) -> None:
     """Train and test every cell ``plan(rows done)`` gives that is not yet in ``table``, ``parallel``
     at a time, in the plan's order, recording each at once; each finished cell is tested on
-    ``report_episodes`` held-out episodes.
+    ``report_episodes`` held-out episodes. ``progress``: a bar over each cell in training
+    (``lessons.cell_progress``).
 
     The plan is asked again after every finished cell, so a third seed that two finished ones
     call for is trained before the next row starts.
@@ -234,11 +235,10 @@ def run_to_target(
     hours = remaining_seconds(todo, runs_dir, parallel) / 3600
     presets = sorted({cell.preset for cell in todo} or {"fast"})
     rates = ", ".join(f"{name} {steps_per_second(name):.0f} steps/s" for name in presets)
-    print(
+    bars = CellBars(progress)
+    bars.say(
         f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left, at most {hours:.2f} h "
-        f"on an idle 2-core machine ({rates}), {parallel} at a time",
-        file=sys.stderr,
-        flush=True,
+        f"on an idle 2-core machine ({rates}), {parallel} at a time"
     )
     demos: dict[str, Path] = {}  # recorded once per task, when its first demonstration cell starts
     running: dict[subprocess.Popen, TargetCell] = {}
@@ -255,9 +255,7 @@ def run_to_target(
             while queue and len(running) < parallel:
                 cell = queue.pop(0)
                 run_dir = runs_dir / cell.name
-                print(
-                    f"training {cell.name} to {cell.target} (cap {cell.steps_cap:,} steps)", file=sys.stderr
-                )
+                bars.say(f"training {cell.name} to {cell.target} (cap {cell.steps_cap:,} steps)")
                 if cell.algo in DEMONSTRATION_ALGORITHMS and cell.env_id not in demos:
                     demos[cell.env_id] = _demonstrations(cell.env_id, runs_dir)
                 command = _train_command(
@@ -266,9 +264,12 @@ def run_to_target(
                 running[subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=_die_with_parent)] = (
                     cell
                 )
+                bars.start(cell.name, run_dir, cell.steps_cap)
             time.sleep(1.0)
+            bars.refresh()
             for process in [p for p in running if p.poll() is not None]:
                 cell = running.pop(process)
+                bars.finish(cell.name)
                 if process.returncode != 0:
                     raise UserError(
                         f"training {cell.name} stopped with exit code {process.returncode}; run the same "
@@ -282,9 +283,10 @@ def run_to_target(
                     if row["reached"]
                     else (f"not within {cell.steps_cap:,} steps (best {row['best_selection_success']:.2f})")
                 )
-                print(f"done {cell.name}: {reached}; held-out {row['heldout_success']:.2f}", file=sys.stderr)
+                bars.say(f"done {cell.name}: {reached}; held-out {row['heldout_success']:.2f}")
                 queue = waiting()
     finally:
+        bars.close()
         for process in running:  # Ctrl-C: each train saves and stops on its own SIGINT; SIGTERM the rest
             if process.poll() is None:
                 process.terminate()
