@@ -55,3 +55,13 @@ def test_run_history_reads_every_row_and_nothing_before_the_first(tmp_path):
     assert run_history(tmp_path / "none") == []
     write_rows(tmp_path / "run", {"env_steps": 1}, {"env_steps": 2})
     assert [row["env_steps"] for row in run_history(tmp_path / "run")] == [1, 2]
+
+
+def test_a_damaged_metrics_file_leaves_the_bar_where_it_was(tmp_path):
+    write_rows(tmp_path / "cell", {"env_steps": 2000, "success_rate": 0.1})
+    bars = CellBars(True, refresh_seconds=0.0)
+    bars.start("cell", tmp_path / "cell", total=10_000)
+    (tmp_path / "cell" / "metrics.jsonl").write_text('{"env_steps": 40')
+    bars.refresh()  # no exception: a bar never stops the table
+    assert bars.bar("cell").n == 2000
+    bars.close()

@@ -56,7 +56,10 @@ class CellBars:
     def start(self, name: str, run_dir: Path, total: float, key: str = "env_steps") -> None:
         """A bar for cell ``name`` training in ``run_dir``, up to ``total`` of its metrics' ``key``
         (``env_steps`` or ``wall_seconds``); a resumed cell's bar starts where its run is."""
-        history = run_history(run_dir) if self.enabled else []
+        try:
+            history = run_history(run_dir) if self.enabled else []
+        except (OSError, ValueError):
+            history = []
         done = min(history[-1].get(key, 0), total) if history else 0  # so the rate counts this sitting only
         steps = key == "env_steps"
         bar = progress_bar(
@@ -108,7 +111,10 @@ class CellBars:
     def _move(self, cell: _CellBar) -> None:
         if not self.enabled:
             return
-        history = run_history(cell.run_dir)
+        try:
+            history = run_history(cell.run_dir)
+        except (OSError, ValueError):  # a bar never stops the table: the cell's own checks will speak
+            return
         if not history or cell.key not in history[-1]:
             return
         row = history[-1]
