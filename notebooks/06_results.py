@@ -69,8 +69,9 @@ print(
 # arrived; the success it then reports is measured on 100 *other* episodes. Budgets are
 # env steps, so a run means the same on a busy machine; the time beside them is those
 # steps at 361 steps/s, one serial `fast` run on one idle core of the 2-core reference
-# machine (157 steps/s for the `paper` preset, whose networks are larger). The sentences below are written from `results/table1_to_target.json`, so they
-# say what the table holds, including what is not measured yet.
+# machine (157 steps/s for the `paper` preset, whose networks are larger). The sentences
+# below are written from `results/table1_to_target.json`, so they say what the table
+# holds, including what is not measured yet.
 
 # %%
 from dh2_lite.lessons.table1_to_target import read_rows
