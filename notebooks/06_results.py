@@ -75,12 +75,20 @@ print(
 
 # %%
 from dh2_lite.lessons.table1_to_target import read_rows
-from dh2_lite.lessons.to_target_reports import cloning_sentences, headline_sentences, table_to_target_markdown
+from dh2_lite.lessons.to_target_reports import (
+    cloning_sentences,
+    headline_sentences,
+    stopping_test_sentence,
+    table_to_target_markdown,
+)
 
 TO_TARGET = repo_root() / "results" / "table1_to_target.json"
 to_target_rows = read_rows(TO_TARGET)
 for sentence in headline_sentences(to_target_rows):
     print(sentence)
+stopping = stopping_test_sentence(to_target_rows)
+if stopping:  # why the sentences above quote the held-out episodes, not the test a run stopped on
+    print("\n" + stopping)
 print("\nWhat cloning adds to the demonstration buffer (the seeds that reached DH²'s number):")
 for sentence in cloning_sentences(to_target_rows):
     print(sentence)

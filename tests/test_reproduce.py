@@ -211,6 +211,30 @@ def test_the_headline_says_when_each_method_reached_the_papers_number_and_what_i
     assert "after 26,000 to 27,200 env steps (3 min of one idle core)" in both, "not '3 min to 3 min'"
 
 
+def test_the_stopping_test_sentence_measures_the_gap_to_the_held_out_episodes():
+    from dh2_lite.lessons.to_target_reports import stopping_test_sentence
+
+    def row(env_id, stop, heldout, reached=True):
+        return {
+            "env_id": env_id,
+            "reached": reached,
+            "curve": [[0, 0.0, 0.1], [2000, 9.0, stop]],
+            "heldout_success": heldout,
+        }
+
+    assert stopping_test_sentence([row("FetchReach-v4", 1.0, 1.0)]) is None, (
+        "FetchReach's flat curves left out"
+    )
+    said = stopping_test_sentence(
+        [row("FetchPush-v4", 0.9, 0.8), row("FetchSlide-v4", 0.75, 0.5), row("FetchPush-v4", 0.95, 1.0),
+         row("FetchPush-v4", 0.5, 0.1, reached=False)]
+    )  # fmt: skip
+    assert said.startswith(
+        "The test each run stopped on read +0.10 against its held-out episodes on average"
+    ), said
+    assert "(-0.05 to +0.25; above them in 2 of 3 runs" in said, "a run that never reached is not counted"
+
+
 def test_each_row_of_the_figure_keeps_one_colour_in_every_panel():
     from dh2_lite.lessons.to_target_reports import row_colours
     from dh2_lite.plotting import ALGORITHM_COLOURS

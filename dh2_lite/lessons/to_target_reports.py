@@ -94,6 +94,26 @@ def cloning_sentences(rows: list[dict]) -> list[str]:
     return sentences
 
 
+def stopping_test_sentence(rows: list[dict]) -> str | None:
+    """How far the test each cell stopped on (its first selection test at the paper's number) lies
+    above its held-out success, over the cells that stopped so on every task but FetchReach (whose
+    curves sit at 1.0): a stop chosen on 20 episodes is a high draw, which is why the table quotes
+    the held-out episodes. None while no such cell has finished."""
+    gaps = [
+        row["curve"][-1][2] - row["heldout_success"]
+        for row in rows
+        if row["reached"] and row["env_id"] != "FetchReach-v4" and row["curve"]
+    ]
+    if not gaps:
+        return None
+    above = sum(gap > 0 for gap in gaps)
+    return (
+        f"The test each run stopped on read {_mean(gaps):+.2f} against its held-out episodes on average "
+        f"({min(gaps):+.2f} to {max(gaps):+.2f}; above them in {above} of {len(gaps)} runs on FetchPush, "
+        "FetchPickAndPlace and FetchSlide)."
+    )
+
+
 def _cell_rows(rows: list[dict], env_id: str, algo: str, preset: str) -> list[dict]:
     """The finished seeds of one cell of the table, in seed order."""
     cell = (env_id, algo, preset)
