@@ -75,15 +75,15 @@ def run(args: argparse.Namespace) -> int:
         )
     check_writable_folder("--runs", args.runs)
     check_writable_folder("--results", args.results)
-    again = "python -m dh2_lite " + shlex.join(args.argv)
+    command = "python -m dh2_lite " + shlex.join(args.argv)  # the reports name it; it continues the table
     # A cell's train, stopped, names this command to continue: a teacher continues the table, not a cell.
-    with _stop_signal_as_interrupt() as stopped_by, _environment(CONTINUE_WITH, again):
+    with _stop_signal_as_interrupt() as stopped_by, _environment(CONTINUE_WITH, command):
         try:
-            return _run_to_target(args) if args.to_target else _run_ten_minutes(args)
+            return _run_to_target(args, command) if args.to_target else _run_ten_minutes(args, command)
         except KeyboardInterrupt:
             # Each cell in training saved on its own stop signal (reproduce sends SIGTERM to the rest).
             print(
-                f"reproduce stopped; the cells in training saved their runs: continue with {again}",
+                f"reproduce stopped; the cells in training saved their runs: continue with {command}",
                 file=sys.stderr,
             )
             return 128 + stopped_by[0]
@@ -125,7 +125,7 @@ def _bars_shown(args: argparse.Namespace) -> bool:
     return args.progress and sys.stderr.isatty()
 
 
-def _run_ten_minutes(args: argparse.Namespace) -> int:
+def _run_ten_minutes(args: argparse.Namespace, command: str) -> int:
     """``reproduce``: the 10-minute table, every cell under one budget in seconds per task."""
     # `is not None`: --seconds 0 must be refused by _budgets, not fall back to the default budgets
     one_budget = [f"{task}={args.seconds}" for task in args.tasks] if args.seconds is not None else []
@@ -136,7 +136,6 @@ def _run_ten_minutes(args: argparse.Namespace) -> int:
     print(f"{len(cells)} cells, about {hours:.1f} h with {args.parallel} at a time", file=sys.stderr)
     args.results.mkdir(parents=True, exist_ok=True)
     args.runs.mkdir(parents=True, exist_ok=True)
-    command = "python -m dh2_lite " + shlex.join(args.argv)
     try:
         run_cells(cells, args.runs, args.results, args.parallel, args.eval_episodes, _bars_shown(args))
     finally:
@@ -181,7 +180,7 @@ def _caps(items: list[str]) -> dict[str, int]:
     return caps
 
 
-def _run_to_target(args: argparse.Namespace) -> int:
+def _run_to_target(args: argparse.Namespace, command: str) -> int:
     """``reproduce --to-target``: every method run to the paper's number (``lessons.table1_to_target``)."""
     from dh2_lite.lessons.table1_to_target import ROWS, plan_to_target, run_to_target
     from dh2_lite.lessons.to_target_reports import write_to_target_reports
@@ -196,7 +195,6 @@ def _run_to_target(args: argparse.Namespace) -> int:
     args.results.mkdir(parents=True, exist_ok=True)
     args.runs.mkdir(parents=True, exist_ok=True)
     table = args.results / "table1_to_target.json"
-    command = "python -m dh2_lite " + shlex.join(args.argv)
     try:
         run_to_target(
             lambda done: plan_to_target(args.tasks, done, caps, rows),

@@ -29,6 +29,7 @@ class _CellBar:
     bar: Bar
     run_dir: Path
     key: str
+    total: float
 
 
 def run_history(run_dir: Path) -> list[dict]:
@@ -38,6 +39,16 @@ def run_history(run_dir: Path) -> list[dict]:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _last_row(run_dir: Path) -> dict | None:
+    """The last row of ``run_history``, or None before the first test or where the file cannot be read:
+    a bar never stops the table (the cell's own checks speak when it ends)."""
+    try:
+        history = run_history(run_dir)
+    except (OSError, ValueError):
+        return None
+    return history[-1] if history else None
 
 
 class CellBars:
@@ -56,11 +67,8 @@ class CellBars:
     def start(self, name: str, run_dir: Path, total: float, key: str = "env_steps") -> None:
         """A bar for cell ``name`` training in ``run_dir``, up to ``total`` of its metrics' ``key``
         (``env_steps`` or ``wall_seconds``); a resumed cell's bar starts where its run is."""
-        try:
-            history = run_history(run_dir) if self.enabled else []
-        except (OSError, ValueError):
-            history = []
-        done = min(history[-1].get(key, 0), total) if history else 0  # so the rate counts this sitting only
+        row = _last_row(run_dir) if self.enabled else None
+        done = min(row.get(key, 0), total) if row else 0  # so the rate counts this sitting only
         steps = key == "env_steps"
         bar = progress_bar(
             self.enabled,
@@ -74,7 +82,7 @@ class CellBars:
             file=sys.stderr,
             dynamic_ncols=True,
         )
-        self._bars[name] = _CellBar(bar, run_dir, key)
+        self._bars[name] = _CellBar(bar, run_dir, key, total)
         self._move(self._bars[name])
 
     def bar(self, name: str) -> Bar:
@@ -111,14 +119,9 @@ class CellBars:
     def _move(self, cell: _CellBar) -> None:
         if not self.enabled:
             return
-        try:
-            history = run_history(cell.run_dir)
-        except (OSError, ValueError):  # a bar never stops the table: the cell's own checks will speak
+        row = _last_row(cell.run_dir)
+        if row is None or cell.key not in row:
             return
-        if not history or cell.key not in history[-1]:
-            return
-        row = history[-1]
-        total = getattr(cell.bar, "total", None)
-        advance_to(cell.bar, row[cell.key] if total is None else min(row[cell.key], total))
+        advance_to(cell.bar, min(row[cell.key], cell.total))
         if "success_rate" in row:
             cell.bar.set_postfix(success=f"{row['success_rate']:.2f}")
