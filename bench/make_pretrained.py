@@ -17,7 +17,9 @@ results/table1_to_target.json`` ships, for every task and method, the best conve
 paper's experiment (``reproduce --to-target``), chosen on its own tests and reported on the
 table's held-out episodes. ``--remeasure-shipped`` gives every shipped policy without them its
 two ranges, reporting it anew on the report episodes. ``--from-run DIR --command "..."`` ships a
-finished run's folder the same way (a benchmark's run, say), recording the command that trained it.
+finished run's folder the same way (a benchmark's run, say), recording the command that trained it;
+a run trained with ``--snapshot-every`` offers each kept moment too, and the best on the selection
+episodes is the one compared.
 """
 
 from __future__ import annotations
@@ -79,11 +81,12 @@ def ship(agent, description: dict, selection: tuple[list[int], float], report_se
     print(json.dumps({**description, "shipped": True}), flush=True)
 
 
-def ship_if_better(agent, description: dict, episodes: int) -> None:
+def ship_if_better(agent, description: dict, episodes: int, success: float | None = None) -> None:
     """Compare ``agent`` with the shipped policy on the selection episodes; ship the better, reported
-    on the disjoint report episodes."""
+    on the disjoint report episodes. ``success``: the agent's selection success, when measured already."""
     seeds = [SELECTION_SEED, SELECTION_SEED + episodes]
-    success, _ = float16_success(agent, description, episodes, SELECTION_SEED)
+    if success is None:
+        success, _ = float16_success(agent, description, episodes, SELECTION_SEED)
     target = shipped_policy(description["env_id"], description["algo"])
     previous = shipped_success(target, episodes, SELECTION_SEED) if target.exists() else -1.0
     if success > previous:
@@ -93,21 +96,43 @@ def ship_if_better(agent, description: dict, episodes: int) -> None:
 
 
 def ship_from_run(folder: Path, command: str, episodes: int) -> None:
-    """Ship a finished run's policy (``folder/checkpoint.pt``) if it beats the shipped one on the
-    selection episodes; ``command`` is what trained it, recorded as given."""
+    """Ship a finished run's policy if it beats the shipped one on the selection episodes; ``command``
+    is what trained it, recorded as given.
+
+    The candidates are ``folder/checkpoint.pt`` and every snapshot the run kept (``train
+    --snapshot-every``); with more than one, each is tested on the selection episodes and the best
+    goes on. The report episodes never see the others, so the number shipped is not the maximum of
+    a choice.
+    """
+    from dh2_lite.run.run_folder import RunFolder
     from dh2_lite.run.trained_policy import load_agent
 
-    agent, metadata = load_agent(folder / "checkpoint.pt")
-    description = {
-        "env_id": metadata["env_id"],
-        "algo": metadata["algo"],
-        "preset": metadata["request"]["preset"],
-        "seed": metadata["seed"],
-        "env_steps": metadata["env_steps"],
-        "wall_seconds": round(metadata["wall_seconds"], 2),
-        "command": command,
-    }
-    ship_if_better(agent, description, episodes)
+    run = RunFolder(folder)
+    candidates = [path for _, path in run.snapshots()] + [run.checkpoint_path]
+    best, seen = None, set()
+    for path in candidates:
+        agent, metadata = load_agent(path)
+        if metadata["env_steps"] in seen:  # checkpoint.pt, kept as the newest snapshot too
+            continue
+        seen.add(metadata["env_steps"])
+        description = {
+            "env_id": metadata["env_id"],
+            "algo": metadata["algo"],
+            "preset": metadata["request"]["preset"],
+            "seed": metadata["seed"],
+            "env_steps": metadata["env_steps"],
+            "wall_seconds": round(metadata["wall_seconds"], 2),
+            "command": command,
+        }
+        if len(candidates) == 1:
+            ship_if_better(agent, description, episodes)
+            return
+        success, _ = float16_success(agent, description, episodes, SELECTION_SEED)
+        print(json.dumps({"candidate": str(path), "env_steps": metadata["env_steps"], "selection": success}))
+        if best is None or success > best[2]:
+            best = (agent, description, success)
+    assert best is not None
+    ship_if_better(*best[:2], episodes, success=best[2])
 
 
 def remeasure_shipped(episodes: int) -> None:

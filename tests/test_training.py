@@ -132,10 +132,13 @@ def test_cli_train_eval_render(tmp_path, capsys):
                 "--out",
                 str(out),
                 "--no-progress",
+                "--snapshot-every",
+                "200",
             ]
         )
         == 0
     )
+    assert [path.name for path in (out / "snapshots").iterdir()] == ["checkpoint-200.pt"]
     assert (
         (out / "checkpoint.pt").is_file()
         and (out / "metrics.csv").is_file()
@@ -291,3 +294,61 @@ def test_a_run_whose_weights_turn_nan_stops_in_one_line_and_keeps_its_last_finit
     state, metadata = load_checkpoint(out / "checkpoint.pt")  # refuses non-finite tensors
     assert metadata["env_steps"] == 200
     assert all(torch.isfinite(value).all() for value in state["critic"].values())
+
+
+def test_snapshot_every_keeps_each_moment_as_it_was_and_a_resume_goes_on_numbering(tmp_path):
+    import torch
+
+    out = tmp_path / "run"
+
+    def request(steps, **fields):
+        return TrainRequest("FetchReach-v4", "ddpg_her", "smoke", steps=steps, seed=2, **fields)
+
+    # Smoke epochs end every 200 steps: at 200, 400, 600; multiples of 300 are passed at 400 and 600.
+    train(request(600, out_dir=out, snapshot_every=300), progress=False)
+    train(request(1000, out_dir=out, snapshot_every=300, resume=True), progress=False)  # 900 passed at 1000
+    kept = sorted((out / "snapshots").iterdir())
+    assert [path.name for path in kept] == ["checkpoint-1000.pt", "checkpoint-400.pt", "checkpoint-600.pt"]
+
+    alone = tmp_path / "alone"
+    train(request(400, out_dir=alone), progress=False)  # the same seed, stopped at 400
+    kept_400, metadata = load_agent(out / "snapshots" / "checkpoint-400.pt")
+    stopped_400, _ = load_agent(alone / "checkpoint.pt")
+    assert metadata["env_steps"] == 400
+    for kept_tensor, stopped_tensor in zip(
+        kept_400.actor.state_dict().values(), stopped_400.actor.state_dict().values(), strict=True
+    ):
+        assert torch.equal(kept_tensor, stopped_tensor), "the snapshot is not the checkpoint of its moment"
+    final, _ = load_agent(out / "checkpoint.pt")
+    assert not torch.equal(
+        next(iter(final.actor.state_dict().values())), next(iter(kept_400.actor.state_dict().values()))
+    ), "later saves of checkpoint.pt changed the snapshot kept at 400"
+
+
+@pytest.mark.parametrize(
+    ("fields", "says"),
+    [
+        ({"snapshot_every": 0}, "snapshot_every must be at least 1"),
+        ({"snapshot_every": 100, "out_dir": None}, "give out_dir too"),
+    ],
+)
+def test_a_snapshot_request_that_cannot_work_is_refused_in_one_line(fields, says):
+    from dh2_lite.errors import UserError
+
+    fields = {"out_dir": "unused", **fields}
+    with pytest.raises(UserError, match=says):
+        TrainRequest("FetchReach-v4", "ddpg_her", "smoke", steps=200, **fields).check()
+
+
+def test_a_file_where_the_snapshots_go_is_refused_before_training(tmp_path):
+    from dh2_lite.errors import UserError
+
+    (tmp_path / "snapshots").write_text("not a folder")
+    with pytest.raises(UserError, match="is not a folder"):
+        train(
+            TrainRequest(
+                "FetchReach-v4", "ddpg_her", "smoke", steps=200, out_dir=tmp_path, snapshot_every=100
+            ),
+            progress=False,
+        )
+    assert not (tmp_path / "checkpoint.pt").exists()

@@ -42,6 +42,13 @@ def add_subcommand(subparsers: argparse._SubParsersAction) -> None:
         help="run directory: checkpoint.pt, replay_buffer.pt, metrics.jsonl/csv, curve.png",
     )
     train_parser.add_argument("--resume", action="store_true", help="continue the run saved in --out")
+    train_parser.add_argument(
+        "--snapshot-every",
+        type=int,
+        metavar="STEPS",
+        help="keep a copy of checkpoint.pt every STEPS env steps in OUT/snapshots/, to choose among later "
+        "(bench/make_pretrained.py --from-run OUT tests each)",
+    )
     train_parser.add_argument("--device", help="cpu or cuda (default: cuda when present)")
     train_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     train_parser.add_argument(
@@ -103,6 +110,7 @@ def train_request(args: argparse.Namespace) -> TrainRequest:
         out_dir=args.out,
         resume=args.resume,
         device=args.device,
+        snapshot_every=args.snapshot_every,
     )
 
 

@@ -90,6 +90,10 @@ class TrainRequest:
     """Continue the run saved in ``out_dir``."""
     device: str | None = None
     """``cpu``, ``cuda`` or ``cuda:N``; None picks CUDA when present."""
+    snapshot_every: int | None = None
+    """Keep ``checkpoint.pt`` as it was every this many env steps, in ``out_dir/snapshots/``: a long
+    run's later moments are not always its best, and a policy is chosen among them afterwards, on
+    test episodes of their own (``bench/make_pretrained.py --from-run``). None keeps none."""
 
     def __post_init__(self) -> None:
         if self.out_dir is not None and not isinstance(self.out_dir, Path):
@@ -128,6 +132,9 @@ class TrainRequest:
             raise UserError("give a budget: [[seconds S]], [[steps N]] or [[target_success X]]")
         check_positive("[[seconds]]", self.seconds)
         check_at_least("[[steps]]", self.steps, 1)
+        check_at_least("[[snapshot_every]]", self.snapshot_every, 1)
+        if self.snapshot_every is not None and self.out_dir is None:
+            raise UserError("[[snapshot_every]] keeps copies in the run's folder: give [[out_dir]] too")
         check_fraction("[[target_success]]", self.target_success)
         check_seed("[[seed]]", self.seed)
         self.config()  # an unknown preset or a bad override, before anything is built

@@ -9,6 +9,7 @@ file                        holds                                               
 ``metrics.jsonl``/``.csv``  one row per evaluation                                at every evaluation
 ``curve.png``               the test success against environment steps            at every evaluation
 ``train.lock``              who is training in the folder now (``run_lock``)       while a run runs
+``snapshots/checkpoint-N``  ``checkpoint.pt`` as it was at env step N (``.pt``)   every ``snapshot_every``
 =========================== ===================================================== ======================
 
 Every run folder has the same files, whoever started the run (the command
@@ -20,10 +21,13 @@ from __future__ import annotations
 
 import csv
 import io
+import os
+import re
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from dh2_lite.atomic_files import atomic_write_bytes
+from dh2_lite.atomic_files import atomic_path, atomic_write_bytes
 from dh2_lite.checks import check_regular_file, check_writable_folder
 from dh2_lite.errors import UserError
 from dh2_lite.json_output import to_json
@@ -38,6 +42,13 @@ WRITTEN_FILES = (*RUN_FILES, "metrics.jsonl", "metrics.csv", "curve.png", "train
 """What a run reads and writes in its folder (``replay_buffer.rankK.pt`` too): each must be a regular
 file when it exists, since a named pipe there would hang a resume and a folder would stop the run at
 its first write, after the training."""
+
+
+SNAPSHOTS = "snapshots"
+"""The folder, inside a run's, of its kept checkpoints (``TrainRequest.snapshot_every``)."""
+
+SNAPSHOT_NAME = re.compile(r"checkpoint-(\d+)\.pt")
+"""A snapshot's file name: the env steps of the moment it keeps."""
 
 
 def replay_buffer_name(rank: int) -> str:
@@ -75,6 +86,35 @@ class RunFolder:
     def buffer_path(self, rank: int = 0) -> Path:
         return self.path / replay_buffer_name(rank)
 
+    def snapshots(self) -> list[tuple[int, Path]]:
+        """The kept checkpoints as ``(env_steps, path)``, oldest first (none: an empty list)."""
+        folder = self.path / SNAPSHOTS
+        found = [(SNAPSHOT_NAME.fullmatch(path.name), path) for path in folder.glob("checkpoint-*.pt")]
+        return sorted((int(match.group(1)), path) for match, path in found if match)
+
+    def keep_snapshot(self, env_steps: int, every: int) -> Path | None:
+        """Keep ``checkpoint.pt`` as ``snapshots/checkpoint-{env_steps}.pt`` when a multiple of ``every``
+        was passed since the newest snapshot (or since the start); return its path, or None.
+
+        A hard link costs nothing and stays the old file when ``checkpoint.pt`` is next replaced
+        (``atomic_files``: a new file renamed over it); a file system without links gets a copy. A
+        resume after a SIGKILL may train again the steps of a snapshot already kept: that one stays,
+        and the next is due at the next multiple beyond it.
+        """
+        kept = self.snapshots()
+        newest = kept[-1][0] if kept else 0
+        if env_steps // every <= newest // every:
+            return None
+        folder = self.path / SNAPSHOTS
+        folder.mkdir(exist_ok=True)
+        target = folder / f"checkpoint-{env_steps}.pt"
+        try:
+            os.link(self.checkpoint_path, target)
+        except OSError:
+            with atomic_path(target) as temporary:
+                shutil.copyfile(self.checkpoint_path, temporary)
+        return target
+
     def holds_run(self) -> bool:
         return any((self.path / name).exists() for name in RUN_FILES)
 
@@ -106,6 +146,12 @@ class RunFolder:
         ranks = sorted(self.path.glob("replay_buffer.rank*.pt"))
         for path in [self.path / name for name in WRITTEN_FILES] + ranks:
             check_regular_file(path, "a file a run writes", "remove it, or choose another [[out_dir]]")
+        snapshots = self.path / SNAPSHOTS
+        if snapshots.exists() and not snapshots.is_dir():
+            raise UserError(
+                f"{snapshots} is not a folder, and a run keeps its snapshots there; remove it, or choose "
+                "another [[out_dir]]"
+            )
 
     def check_same_run(self, metadata: dict, request: TrainRequest) -> None:
         """Raise unless the run saved here is ``request``'s: same task, method, preset, seed and overrides."""

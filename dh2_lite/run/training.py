@@ -6,7 +6,8 @@ epoch does is ``run.training_run``; what is saved where is ``run.run_folder``.
 
 When it saves (a run's folder, ``request.out_dir``):
 
-* ``checkpoint.pt`` (small), the metrics and ``curve.png`` after every evaluation;
+* ``checkpoint.pt`` (small), the metrics and ``curve.png`` after every evaluation,
+  and a kept copy of it every ``request.snapshot_every`` env steps when asked;
 * ``replay_buffer.pt`` (large; the buffer with a copy of the agent of the
   same moment) on its own schedule, ``BUFFER_WRITE_SHARE``, and at the end;
 * both, on SIGINT or SIGTERM: the loop finishes the update it is in, saves,
@@ -140,6 +141,8 @@ def _save(run: TrainingRun, folder: RunFolder, buffer: bool) -> None:
         )
     if run.workers.is_main:
         save_checkpoint(folder.checkpoint_path, run.agent_state(), run.metadata())
+        if run.request.snapshot_every is not None:
+            folder.keep_snapshot(run.env_steps, run.request.snapshot_every)
         _write_curves(run, folder)
 
 
