@@ -269,7 +269,7 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
         return {
             "env_id": "FetchPush-v4", "algo": "dh2", "preset": "fast", "seed": seed, "target": 0.99,
             "steps_cap": 1_000_000, "reached": True, "env_steps_to_target": 136_000,
-            "wall_seconds_to_target": 826.9, "heldout_success": heldout,
+            "wall_seconds_to_target": 826.9, "wall_seconds": 1800.0, "heldout_success": heldout,
             "report_seeds": [3_000_000, 3_000_100], "machine": "test",
         }  # fmt: skip
 
@@ -277,6 +277,7 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
     assert "| 0.89 | 0.89 (one seed) |" in one and "± 0.00" not in one, one
     two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)], "command")
     assert "| 0.89, 0.95 | 0.92 ± 0.03 |" in two, two
+    assert "Compute: 1.0 h of one core in all, the 2 runs' training wall-clock." in two, two
     capped = dict(row(2, 0.41), reached=False, env_steps_to_target=None, wall_seconds_to_target=None)
     three = table_to_target_markdown([row(0, 0.89), dict(capped, best_selection_success=0.55)], "command")
     assert "| 1 of 2 | 136,000, not reached (best 0.55) | 13.8, — |" in three, three

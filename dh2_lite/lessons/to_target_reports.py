@@ -196,7 +196,14 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
             f"{f'{mean:.2f} ± {std:.2f}' if len(heldout) > 1 else f'{mean:.2f} (one seed)'} |"
         )
     machines = sorted({row["machine"] for row in rows})
-    lines += ["", f"Machine: {'; '.join(machines)}.", f"Command: `{command}`", ""]
+    hours = sum(row["wall_seconds"] for row in rows) / 3600
+    lines += [
+        "",
+        f"Compute: {hours:.1f} h of one core in all, the {len(rows)} runs' training wall-clock.",
+        f"Machine: {'; '.join(machines)}.",
+        f"Command: `{command}`",
+        "",
+    ]
     return "\n".join(lines)
 
 
