@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 
 from dh2_lite.atomic_files import atomic_write_bytes
-from dh2_lite.plotting import figure_png, offscreen_figure
+from dh2_lite.plotting import figure_png, label_x, offscreen_figure
 from dh2_lite.run.run_folder import RunFolder
 from dh2_lite.run.trained_policy import load_agent
 from dh2_lite.tasks.envs import make_task_env
@@ -80,7 +80,8 @@ def plot(rows: list[dict], title: str, path: Path, target: float | None, stop: i
         ax.axhline(target, color="k", linestyle="--", linewidth=1, label=f"the paper's {target:.2f}")
     if stop is not None:
         ax.axvline(stop, color="C3", linestyle=":", linewidth=1, label="the run's first stop")
-    ax.set(xlabel="env steps", ylabel="success", ylim=(0, 1), title=title)
+    ax.set(ylabel="success", ylim=(0, 1), title=title)
+    label_x(ax, "env_steps")
     ax.legend(loc="lower right", fontsize=8)
     figure.tight_layout()
     atomic_write_bytes(path, figure_png(figure))

@@ -21,7 +21,7 @@ X_LABELS = {
 }
 
 
-def _label_x(ax, x: str) -> None:
+def label_x(ax, x: str) -> None:
     """The x axis's label; counts of steps or updates in thousands (``120k``), so ticks do not run
     into each other on a narrow panel."""
     from matplotlib.ticker import FuncFormatter
@@ -71,7 +71,7 @@ def plot_learning_curves(
     for label, rows in histories.items():
         xs = [row[x] / (60.0 if x == "wall_seconds" else 1.0) for row in rows]
         ax.plot(xs, [row[y] for row in rows], marker="o", markersize=3, label=label)
-    _label_x(ax, x)
+    label_x(ax, x)
     ax.set_ylabel(y.replace("_", " "))
     if y == "success_rate":
         ax.set_ylim(-0.02, 1.02)
@@ -150,7 +150,7 @@ def plot_mean_with_band(
         seeds = f"mean of {len(runs)} seeds" if len(runs) > 1 else "one seed"
         (line,) = ax.plot(grid / scale, mean, label=f"{label} ({seeds})", color=colour)
         ax.fill_between(grid / scale, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
-    _label_x(ax, x)
+    label_x(ax, x)
     ax.set_ylabel(y.replace("_", " ") + f"\n(band: {what})")
     if y == "success_rate":
         ax.set_ylim(-0.02, 1.02)
