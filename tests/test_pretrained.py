@@ -212,3 +212,23 @@ def test_a_policy_loaded_to_play_has_no_optimizers_and_refuses_to_update(exporte
         loaded.update({})
     with pytest.raises(RuntimeError, match="learns=False"):
         loaded.state_dict()
+
+
+def test_the_readme_table_of_shipped_policies_says_what_their_jsons_say():
+    """The README's table quotes every shipped policy's held-out success and the paper's number
+    beside it; a policy shipped anew without the table changed fails here, naming the cell."""
+    import re
+
+    from dh2_lite.lessons.results import PAPER_TABLE_1
+
+    readme = (pretrained_dir().parent / "README.md").read_text()
+    columns = ("ddpg_her", "dh2", "dh2_bc")
+    cells = {}
+    for task, *quoted in re.findall(r"^\| (Fetch\w+) \| (.+?) \| (.+?) \| (.+?) \|$", readme, re.MULTILINE):
+        cells.update({(f"{task}-v4", algo): text for algo, text in zip(columns, quoted, strict=True)})
+    assert len(cells) == 12, f"the README's table of shipped policies has {len(cells)} cells, not 12"
+    for (env_id, algo), text in cells.items():
+        claimed = json.loads((pretrained_dir() / f"{env_id}-{algo}.json").read_text())["success_rate"]
+        paper = PAPER_TABLE_1[env_id]["ddpg_her" if algo == "ddpg_her" else "dh2"]
+        reached = "" if claimed >= paper else ", not reached"
+        assert text == f"{claimed:.2f} ({paper:.2f}{reached})", (env_id, algo, text, claimed)
