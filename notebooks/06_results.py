@@ -103,6 +103,23 @@ else:
     print(f"{TO_TARGET} does not exist yet: make it with  python -m dh2_lite reproduce --to-target")
 
 # %% [markdown]
+# ## Trained on: the policies that ship, against the paper
+#
+# A run stops at its first 20-episode test at the paper's number, and that test is a lucky
+# draw more often than not (the sentence above measures by how much). Trained on past that
+# stop, a run can reach the paper's number on episodes it was never chosen on. Several of the
+# policies in `pretrained/` are such runs' best kept moments (`train --snapshot-every`;
+# `docs/results.md` says how each one was made), and every one was chosen on one range of test
+# episodes and reported on another. Their success on those 100 report episodes, with the
+# paper's Table 1 number in brackets (DH² with cloning is held to DH²'s), read from each
+# policy's JSON:
+
+# %%
+from dh2_lite.lessons.showcase import shipped_against_paper_markdown
+
+display(Markdown(shipped_against_paper_markdown()))
+
+# %% [markdown]
 # ## The table at one budget: what a class sees in one lesson
 #
 # Ours is the mean ± standard deviation over seeds (n in brackets), one row per task and

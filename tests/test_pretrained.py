@@ -215,20 +215,27 @@ def test_a_policy_loaded_to_play_has_no_optimizers_and_refuses_to_update(exporte
 
 
 def test_the_readme_table_of_shipped_policies_says_what_their_jsons_say():
-    """The README's table quotes every shipped policy's held-out success and the paper's number
-    beside it; a policy shipped anew without the table changed fails here, naming the cell."""
-    import re
+    """The README quotes every shipped policy's held-out success beside the paper's number
+    (``showcase.shipped_against_paper_markdown``, which lesson 06 prints): a policy shipped anew
+    without the README changed fails here."""
+    from dh2_lite.lessons.showcase import shipped_against_paper_markdown
 
-    from dh2_lite.lessons.results import PAPER_TABLE_1
-
+    table = shipped_against_paper_markdown()
     readme = (pretrained_dir().parent / "README.md").read_text()
-    columns = ("ddpg_her", "dh2", "dh2_bc")
-    cells = {}
-    for task, *quoted in re.findall(r"^\| (Fetch\w+) \| (.+?) \| (.+?) \| (.+?) \|$", readme, re.MULTILINE):
-        cells.update({(f"{task}-v4", algo): text for algo, text in zip(columns, quoted, strict=True)})
-    assert len(cells) == 12, f"the README's table of shipped policies has {len(cells)} cells, not 12"
-    for (env_id, algo), text in cells.items():
-        claimed = json.loads((pretrained_dir() / f"{env_id}-{algo}.json").read_text())["success_rate"]
-        paper = PAPER_TABLE_1[env_id]["ddpg_her" if algo == "ddpg_her" else "dh2"]
-        reached = "" if claimed >= paper else ", not reached"
-        assert text == f"{claimed:.2f} ({paper:.2f}{reached})", (env_id, algo, text, claimed)
+    assert table in readme, f"README.md's table of shipped policies is not:\n{table}"
+    assert "none shipped" not in table, table
+
+
+def test_the_shipped_table_holds_each_policy_to_its_methods_paper_number(tmp_path, monkeypatch):
+    """DH² with cloning is held to DH²'s number, DDPG + HER to its own; a policy below it says so."""
+    from dh2_lite.lessons import showcase
+
+    folder = tmp_path / "pretrained"
+    folder.mkdir()
+    for algo, success in (("ddpg_her", 0.70), ("dh2", 0.85), ("dh2_bc", 0.90)):
+        source = pretrained_dir() / f"FetchPickAndPlace-v4-{algo}.json"
+        description = json.loads(source.read_text())
+        (folder / source.name).write_text(json.dumps({**description, "success_rate": success}))
+    monkeypatch.setattr("dh2_lite.run.pretrained.pretrained_dir", lambda: folder)
+    row = [line for line in showcase.shipped_against_paper_markdown().splitlines() if "PickAndPlace" in line]
+    assert row == ["| FetchPickAndPlace | 0.70 (0.64) | 0.85 (0.86, not reached) | 0.90 (0.86) |"], row

@@ -98,3 +98,38 @@ def _in_notebook() -> bool:
         return False
     shell = get_ipython()
     return shell is not None and shell.__class__.__name__ == "ZMQInteractiveShell"
+
+
+SHIPPED_COLUMNS = {
+    "ddpg_her": "DDPG + HER (`ddpg_her`)",
+    "dh2": "DH² (`dh2`)",
+    "dh2_bc": "DH² with cloning (`dh2_bc`)",
+}
+"""The shipped methods, in the order the table sets them side by side."""
+
+
+def shipped_against_paper_markdown() -> str:
+    """A Markdown table: every shipped policy's success on its 100 report episodes (its JSON's
+    ``success_rate``), with the paper's Table 1 number for its method in brackets and ", not
+    reached" where it falls short. DH² with cloning is held to DH²'s number. The README quotes
+    it, and a test keeps the two the same."""
+    from dh2_lite.lessons.results import PAPER_TABLE_1
+    from dh2_lite.run.pretrained import read_description, shipped_policy
+    from dh2_lite.tasks.envs import FETCH_ENV_IDS
+
+    lines = [
+        "| task | " + " | ".join(SHIPPED_COLUMNS.values()) + " |",
+        "|---|" + "---|" * len(SHIPPED_COLUMNS),
+    ]
+    for env_id in FETCH_ENV_IDS:
+        cells = []
+        for algo in SHIPPED_COLUMNS:
+            path = shipped_policy(env_id, algo)
+            if not path.exists():
+                cells.append("none shipped")
+                continue
+            success = read_description(path)["success_rate"]
+            paper = PAPER_TABLE_1[env_id]["ddpg_her" if algo == "ddpg_her" else "dh2"]
+            cells.append(f"{success:.2f} ({paper:.2f}{'' if success >= paper else ', not reached'})")
+        lines.append(f"| {env_id.removesuffix('-v4')} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -117,7 +117,9 @@ def export_policy(agent: DDPGAgent, metadata: dict, path: str | os.PathLike) -> 
     return json_path
 
 
-def _read_description(json_path: Path) -> dict:
+def read_description(json_path: Path) -> dict:
+    """A shipped policy's JSON, checked field by field (one line naming the file for any damage),
+    without loading its weights."""
     check_regular_file(json_path, "a shipped policy", "pass a pretrained/ENV-ALGO.json file")
     if not json_path.is_file():
         raise UserError(f"no shipped policy at {json_path}; see pretrained/ for the ones that exist")
@@ -153,7 +155,7 @@ def load_policy(path: str | os.PathLike, device: str = "cpu") -> tuple[DDPGAgent
 
     json_path = Path(path).with_suffix(".json")
     weights_path = json_path.with_suffix(".safetensors")
-    description = _read_description(json_path)
+    description = read_description(json_path)
     # Every size is checked before anything is built: a 1 kB JSON must not allocate gigabytes.
     dimensions, config = check_run_description(
         description["env_id"], description["dimensions"], description["config"], json_path, RESTORE
