@@ -352,3 +352,26 @@ def test_a_file_where_the_snapshots_go_is_refused_before_training(tmp_path):
             progress=False,
         )
     assert not (tmp_path / "checkpoint.pt").exists()
+
+
+def test_a_file_system_without_hard_links_gets_a_copy_of_each_snapshot(tmp_path, monkeypatch):
+    import os
+
+    from dh2_lite.run.run_folder import RunFolder
+
+    folder = RunFolder(tmp_path)
+    folder.checkpoint_path.write_bytes(b"the checkpoint at 400")
+
+    def no_links(source, target):
+        raise OSError(1, "Operation not permitted")  # as on a FAT or some network file systems
+
+    monkeypatch.setattr(os, "link", no_links)
+    assert folder.keep_snapshot(400, every=300) == tmp_path / "snapshots" / "checkpoint-400.pt"
+    assert folder.keep_snapshot(500, every=300) is None, "no multiple of 300 passed since 400"
+    folder.checkpoint_path.write_bytes(b"the checkpoint at 600")
+    folder.keep_snapshot(600, every=300)
+    assert [(steps, path.read_bytes()) for steps, path in folder.snapshots()] == [
+        (400, b"the checkpoint at 400"),
+        (600, b"the checkpoint at 600"),
+    ]
+    assert not list((tmp_path / "snapshots").glob(".*partial*")), "the copy's temporary file is gone"
