@@ -26,12 +26,29 @@ def pytest_addoption(parser) -> None:
 
 
 # ----- What several test modules need, built once per test session (per xdist worker). -----
+import importlib.util  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
+
+BENCH_DIR = Path(__file__).resolve().parents[1] / "bench"
+
+
+def load_bench_script(name: str):
+    """``bench/NAME.py`` loaded as a module (the bench folder is scripts, not a package), fresh each call."""
+    spec = importlib.util.spec_from_file_location(name, BENCH_DIR / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def bench_script() -> Callable[[str], object]:
+    """``bench_script("bench_snapshots")``: a bench script as a module, for tests of its functions."""
+    return load_bench_script
 
 
 @pytest.fixture(scope="session")

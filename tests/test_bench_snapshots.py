@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
@@ -13,15 +11,10 @@ from dh2_lite.run.training import train
 
 pytestmark = pytest.mark.slow  # a real (smoke) training run and real test episodes
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_snapshots.py"
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("bench_snapshots", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(bench_script):
+    return bench_script("bench_snapshots")
 
 
 def test_each_kept_moment_is_played_once_and_a_rerun_plays_only_the_new_ones(bench, tmp_path, capsys):

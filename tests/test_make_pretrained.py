@@ -3,9 +3,7 @@ selection episodes, and the one shipped is reported on the disjoint report episo
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
@@ -14,14 +12,10 @@ from dh2_lite.run.training import train
 
 pytestmark = pytest.mark.slow  # a real (smoke) training run and real test episodes
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "make_pretrained.py"
-
 
 @pytest.fixture()
-def make_pretrained(tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location("make_pretrained", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def make_pretrained(tmp_path, monkeypatch, bench_script):
+    module = bench_script("make_pretrained")
     shipped = tmp_path / "pretrained"
     shipped.mkdir()
     # Ship into a folder of the test's, never the repository's pretrained/.
