@@ -32,24 +32,13 @@ SELECTION_SEED = 3_000_000
 """``make_pretrained``'s selection episodes: the runs' own tests never play them."""
 
 
-def kept_moments(run: Path) -> list[tuple[int, Path]]:
-    """``(env_steps, path)`` of each snapshot of ``run``, and of its checkpoint.pt if newer; oldest first."""
-    folder = RunFolder(run)
-    moments = folder.snapshots()
-    if folder.checkpoint_path.exists():
-        steps = folder.checkpoint()[1]["env_steps"]
-        if not moments or steps > moments[-1][0]:
-            moments.append((steps, folder.checkpoint_path))
-    return moments
-
-
 def measure(run: Path, rows_path: Path, episodes: int, seed: int) -> list[dict]:
     """Every kept moment's success on ``episodes`` episodes from ``seed``; rows already in ``rows_path``
     are kept, not played again. Each row: ``{"env_steps", "success_rate", "episodes", "seed"}``."""
     rows = json.loads(rows_path.read_text())["rows"] if rows_path.exists() else []
     done = {(row["env_steps"], row["episodes"], row["seed"]) for row in rows}
     env = None
-    for steps, path in kept_moments(run):
+    for steps, path in RunFolder(run).kept_moments():
         if (steps, episodes, seed) in done:
             continue
         agent, metadata = load_agent(path)
@@ -96,7 +85,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--stop", type=int, help="draw this env step as a line (where the run first stopped)")
     parser.add_argument("--out", type=Path, help="OUT.json and OUT.png (default: RUN/snapshots/success)")
     args = parser.parse_args(argv)
-    if not kept_moments(args.run):
+    if not RunFolder(args.run).kept_moments():
         parser.error(f"{args.run} keeps no snapshot and no checkpoint.pt (train it with --snapshot-every N)")
     out = args.out or args.run / "snapshots" / "success"
     out.parent.mkdir(parents=True, exist_ok=True)

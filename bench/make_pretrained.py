@@ -99,22 +99,20 @@ def ship_from_run(folder: Path, command: str, episodes: int) -> None:
     """Ship a finished run's policy if it beats the shipped one on the selection episodes; ``command``
     is what trained it, recorded as given.
 
-    The candidates are ``folder/checkpoint.pt`` and every snapshot the run kept (``train
-    --snapshot-every``); with more than one, each is tested on the selection episodes and the best
-    goes on. The report episodes never see the others, so the number shipped is not the maximum of
-    a choice.
+    The candidates are every snapshot the run kept (``train --snapshot-every``) and
+    ``folder/checkpoint.pt`` when it is newer (``RunFolder.kept_moments``); each is tested on the
+    selection episodes and the best goes on. The report episodes never see the others, so the
+    number shipped is not the maximum of a choice.
     """
     from dh2_lite.run.run_folder import RunFolder
     from dh2_lite.run.trained_policy import load_agent
 
     run = RunFolder(folder)
-    candidates = [path for _, path in run.snapshots()] + [run.checkpoint_path]
-    best, seen = None, set()
-    for path in candidates:
+    # Nothing kept: load_agent refuses the missing checkpoint.pt in its own words.
+    moments = run.kept_moments() or [(0, run.checkpoint_path)]
+    best = None
+    for _, path in moments:
         agent, metadata = load_agent(path)
-        if metadata["env_steps"] in seen:  # checkpoint.pt, kept as the newest snapshot too
-            continue
-        seen.add(metadata["env_steps"])
         description = {
             "env_id": metadata["env_id"],
             "algo": metadata["algo"],
@@ -124,11 +122,11 @@ def ship_from_run(folder: Path, command: str, episodes: int) -> None:
             "wall_seconds": round(metadata["wall_seconds"], 2),
             "command": command,
         }
-        if len(candidates) == 1:
-            ship_if_better(agent, description, episodes)
-            return
         success, _ = float16_success(agent, description, episodes, SELECTION_SEED)
-        print(json.dumps({"candidate": str(path), "env_steps": metadata["env_steps"], "selection": success}))
+        if len(moments) > 1:
+            print(
+                json.dumps({"candidate": str(path), "env_steps": metadata["env_steps"], "selection": success})
+            )
         if best is None or success > best[2]:
             best = (agent, description, success)
     assert best is not None

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from dh2_lite.run.request import TrainRequest
+from dh2_lite.run.run_folder import RunFolder
 from dh2_lite.run.training import train
 
 pytestmark = pytest.mark.slow  # a real (smoke) training run and real test episodes
@@ -27,7 +28,7 @@ def test_each_kept_moment_is_played_once_and_a_rerun_plays_only_the_new_ones(ben
         train(request, progress=False)
 
     train_to(600)  # epochs of 200 steps: a snapshot at 400; checkpoint.pt at 600 is newer
-    assert [steps for steps, _ in bench.kept_moments(run)] == [400, 600]
+    assert [steps for steps, _ in RunFolder(run).kept_moments()] == [400, 600]
     out = tmp_path / "report" / "success"
     bench.main([str(run), "--episodes", "3", "--target", "0.9", "--stop", "400", "--out", str(out)])
     first = [json.loads(line) for line in capsys.readouterr().out.splitlines()]

@@ -92,6 +92,16 @@ class RunFolder:
         found = [(SNAPSHOT_NAME.fullmatch(path.name), path) for path in folder.glob("checkpoint-*.pt")]
         return sorted((int(match.group(1)), path) for match, path in found if match)
 
+    def kept_moments(self) -> list[tuple[int, Path]]:
+        """``(env_steps, path)`` of each snapshot, and of ``checkpoint.pt`` when it is newer than the
+        newest (a run's last save is often a snapshot too); oldest first."""
+        moments = self.snapshots()
+        if self.checkpoint_path.exists():
+            steps = self.checkpoint()[1]["env_steps"]
+            if not moments or steps > moments[-1][0]:
+                moments.append((steps, self.checkpoint_path))
+        return moments
+
     def keep_snapshot(self, env_steps: int, every: int) -> Path | None:
         """Keep ``checkpoint.pt`` as ``snapshots/checkpoint-{env_steps}.pt`` when a multiple of ``every``
         was passed since the newest snapshot (or since the start); return its path, or None.
