@@ -97,7 +97,7 @@ for sentence in cloning_sentences(to_target_rows):
 from IPython.display import Image, Markdown, display
 
 if to_target_rows:
-    display(Markdown(table_to_target_markdown(to_target_rows, "python -m dh2_lite reproduce --to-target")))
+    display(Markdown(table_to_target_markdown(to_target_rows)))
     display(Image(filename=str(TO_TARGET.with_suffix(".png"))))
 else:
     print(f"{TO_TARGET} does not exist yet: make it with  python -m dh2_lite reproduce --to-target")

@@ -124,6 +124,7 @@ def test_reproduce_to_target_at_smoke_scale_records_each_cell_once(tmp_path):
         assert row["report_seeds"][0] > row["selection_seeds"][1] and row["env_steps"] == 200
         assert row["report_seeds"][1] - row["report_seeds"][0] == 3, "--eval-episodes: the held-out count"
         assert not row["reached"] and row["env_steps_to_target"] is None and row["curve"]
+        assert row["command"].startswith("python -m dh2_lite reproduce --to-target --tasks FetchReach-v4")
     assert (tmp_path / "results" / "table1_to_target.png").stat().st_size > 0
     again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and "2 of 2 cells done" in again.stderr, again.stderr[-2000:]
@@ -273,14 +274,48 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
             "report_seeds": [3_000_000, 3_000_100], "machine": "test",
         }  # fmt: skip
 
-    one = table_to_target_markdown([row(0, 0.89)], "command")
+    one = table_to_target_markdown([row(0, 0.89)])
     assert "| 0.89 | 0.89 (one seed) |" in one and "± 0.00" not in one, one
-    two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)], "command")
+    two = table_to_target_markdown([row(0, 0.89), row(1, 0.95)])
     assert "| 0.89, 0.95 | 0.92 ± 0.03 |" in two, two
     assert "Compute: 1.0 h of one core in all, the 2 runs' training wall-clock." in two, two
     capped = dict(row(2, 0.41), reached=False, env_steps_to_target=None, wall_seconds_to_target=None)
-    three = table_to_target_markdown([row(0, 0.89), dict(capped, best_selection_success=0.55)], "command")
+    three = table_to_target_markdown([row(0, 0.89), dict(capped, best_selection_success=0.55)])
     assert "| 1 of 2 | 136,000, not reached (best 0.55) | 13.8, — |" in three, three
+
+
+def test_the_to_target_table_names_the_commands_of_its_rows_and_the_cells_left():
+    """A table is trained in parts and sittings: its Markdown names each row's ``reproduce`` (rows from
+    before commands were kept are counted, not given one they did not run) and the planned cells it lacks."""
+    from dh2_lite.lessons.table1_to_target import ROWS, STEP_CAPS
+    from dh2_lite.lessons.to_target_reports import commands_line, left_line
+
+    def row(env_id, algo, seed, reached=True, command=None, preset="fast", cap=None):
+        target = {"ddpg_her": 0.86, "dh2": 0.99}[algo] if env_id != "FetchSlide-v4" else 0.67
+        return {
+            "env_id": env_id, "algo": algo, "preset": preset, "seed": seed, "reached": reached,
+            "steps_cap": cap or STEP_CAPS[env_id], "target": target, "command": command,
+        }  # fmt: skip
+
+    first = "python -m dh2_lite reproduce --to-target --algos ddpg_her"
+    second = "python -m dh2_lite reproduce --to-target"
+    rows = [row("FetchPush-v4", "ddpg_her", seed, command=first) for seed in (0, 1)]
+    rows += [row("FetchReach-v4", "ddpg_her", 0, command=second), row("FetchReach-v4", "ddpg_her", 1)]
+    said = commands_line(rows)
+    assert said.startswith(f"Trained by: `{first}` (2 cells); `{second}` (1 cell); 1 cell from before"), said
+    planned = (("ddpg_her", "fast", ("FetchReach-v4", "FetchPush-v4")), ("dh2", "paper", ("FetchPush-v4",)))
+    left = left_line(rows, planned)
+    assert left.startswith(
+        "Left: FetchReach-v4 `ddpg_her` (`fast`) seed 2; FetchPush-v4 `ddpg_her` (`fast`) seed 2; "
+        "FetchPush-v4 `dh2` (`paper`) seeds 0, 1."
+    ), f"both first seeds reached, so the third is left: {left}"
+    rows[1]["reached"] = False
+    missed = left_line(rows, planned)
+    assert "FetchPush-v4 `ddpg_her` (`fast`) seed 2" not in missed, f"no third seed after a miss: {missed}"
+    small = [row("FetchReach-v4", "ddpg_her", seed, reached=False, cap=200) for seed in (0, 1)]
+    assert left_line(small, planned[:1]).startswith("Left: FetchPush-v4"), "a table's own cap is its cells'"
+    assert left_line(small, (("ddpg_her", "fast", ("FetchReach-v4",)),)).startswith("Left: none")
+    assert ROWS[0][0] == "ddpg_her", "the default plan starts with the baseline"
 
 
 def test_the_cloning_sentence_sets_the_buffer_alone_beside_cloning_where_both_reached():

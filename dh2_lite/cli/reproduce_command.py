@@ -203,9 +203,10 @@ def _run_to_target(args: argparse.Namespace, command: str) -> int:
             args.parallel,
             args.eval_episodes,
             _bars_shown(args),
+            command.strip(),
         )
     finally:
-        write_to_target_reports(table, command)
+        write_to_target_reports(table)
     print(f"wrote {table}, {table.with_suffix('.md').name} and {table.with_suffix('.png').name}")
     return 0
 

@@ -121,7 +121,8 @@ class TargetCell:
         return (self.env_id, self.algo, self.preset, self.seed, self.steps_cap, self.target)
 
 
-def _row_key(row: dict) -> tuple:
+def row_key(row: dict) -> tuple:
+    """A finished row's identity, as ``TargetCell.key`` gives a cell's."""
     return (row["env_id"], row["algo"], row["preset"], row["seed"], row["steps_cap"], row["target"])
 
 
@@ -134,7 +135,7 @@ def plan_to_target(
     """Every cell of ``rows`` for ``tasks``, row by row; a third seed where ``done`` shows both
     first seeds of a cell reached the target."""
     caps = caps or STEP_CAPS
-    finished = {_row_key(row): row for row in done}
+    finished = {row_key(row): row for row in done}
     cells: list[TargetCell] = []
     for algo, preset, row_tasks in rows:
         for env_id in [task for task in row_tasks if task in tasks]:
@@ -149,7 +150,7 @@ def plan_to_target(
 
 def read_rows(path: Path) -> list[dict]:
     """The finished cells of ``path`` (``table1_to_target.json``), each checked for its keys."""
-    return read_table_rows(path, _row_key)
+    return read_table_rows(path, row_key)
 
 
 def remaining_seconds(cells: list[TargetCell], runs_dir: Path, parallel: int) -> float:
@@ -183,8 +184,11 @@ def time_to_target(history: list[dict], target: float) -> dict | None:
     return next((row for row in history if row["success_rate"] >= target), None)
 
 
-def _test(cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES) -> dict:
-    """The finished cell's row: time to target from its curve, success on ``episodes`` held-out episodes."""
+def _test(
+    cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES, command: str | None = None
+) -> dict:
+    """The finished cell's row: time to target from its curve, success on ``episodes`` held-out episodes,
+    and ``command``, the ``reproduce`` that trained it (a table is trained in parts, by several)."""
     heldout = evaluate_run(run_dir, episodes, REPORT_SEED, cell.name)
     history = run_history(run_dir)
     reached = time_to_target(history, cell.target)
@@ -207,6 +211,7 @@ def _test(cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES) -> d
         "report_seeds": [REPORT_SEED, REPORT_SEED + episodes],
         "curve": kept_curve(history),
         "run": str(run_dir),
+        "command": command,
         "commit": current_commit(),
         "machine": machine(),
     }
@@ -219,18 +224,19 @@ def run_to_target(
     parallel: int = 1,
     report_episodes: int = REPORT_EPISODES,
     progress: bool = False,
+    reproduce_command: str | None = None,
 ) -> None:
     """Train and test every cell ``plan(rows done)`` gives that is not yet in ``table``, ``parallel``
     at a time, in the plan's order, recording each at once; each finished cell is tested on
-    ``report_episodes`` held-out episodes. ``progress``: a bar over each cell in training
-    (``lessons.cell_progress``).
+    ``report_episodes`` held-out episodes, and its row names ``reproduce_command`` (the command that
+    trained it). ``progress``: a bar over each cell in training (``lessons.cell_progress``).
 
     The plan is asked again after every finished cell, so a third seed that two finished ones
     call for is trained before the next row starts.
     """
     rows = read_rows(table)
     cells = plan(rows)
-    done = {_row_key(row) for row in rows}
+    done = {row_key(row) for row in rows}
     todo = [cell for cell in cells if cell.key() not in done]
     hours = remaining_seconds(todo, runs_dir, parallel) / 3600
     presets = sorted({cell.preset for cell in todo} or {"fast"})
@@ -245,7 +251,7 @@ def run_to_target(
 
     def waiting() -> list[TargetCell]:
         rows = read_rows(table)
-        finished = {_row_key(row) for row in rows}
+        finished = {row_key(row) for row in rows}
         busy = {cell.key() for cell in running.values()}
         return [cell for cell in plan(rows) if cell.key() not in finished and cell.key() not in busy]
 
@@ -275,7 +281,7 @@ def run_to_target(
                         f"training {cell.name} stopped with exit code {process.returncode}; run the same "
                         "command again to continue it"
                     )
-                row = _test(cell, runs_dir / cell.name, report_episodes)
+                row = _test(cell, runs_dir / cell.name, report_episodes, reproduce_command)
                 rows = read_rows(table) + [row]
                 atomic_write_bytes(table, (to_json({"runs": rows}, indent=1) + "\n").encode())
                 reached = (

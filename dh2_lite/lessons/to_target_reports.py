@@ -18,8 +18,11 @@ from dh2_lite.lessons.table1_to_target import (
     REPORT_EPISODES,
     REPORT_SEED,
     ROWS,
+    STEP_CAPS,
     TARGET_OF,
+    plan_to_target,
     read_rows,
+    row_key,
     steps_per_second,
 )
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
@@ -161,9 +164,10 @@ def _std(values: list[float]) -> float:
     return (sum((value - mean) ** 2 for value in values) / len(values)) ** 0.5
 
 
-def table_to_target_markdown(rows: list[dict], command: str) -> str:
+def table_to_target_markdown(rows: list[dict]) -> str:
     """``table1_to_target.md``: per task and method, the paper's number, whether and when each seed
-    reached it (steps, measured minutes), and the success on the held-out episodes."""
+    reached it (steps, measured minutes), and the success on the held-out episodes; then the
+    compute, the commands that trained the rows (``commands_line``) and the cells left (``left_line``)."""
     counts = sorted({row["report_seeds"][1] - row["report_seeds"][0] for row in rows}) or [REPORT_EPISODES]
     lines = [
         "# Table 1 to the paper's number",
@@ -201,10 +205,48 @@ def table_to_target_markdown(rows: list[dict], command: str) -> str:
         "",
         f"Compute: {hours:.1f} h of one core in all, the {len(rows)} runs' training wall-clock.",
         f"Machine: {'; '.join(machines)}.",
-        f"Command: `{command}`",
+        commands_line(rows),
+        left_line(rows),
         "",
     ]
     return "\n".join(lines)
+
+
+def commands_line(rows: list[dict]) -> str:
+    """Which ``reproduce`` trained which rows: a table is trained in parts (``--algos``, ``--tasks``),
+    in several sittings, so no one command made it. Rows from before each row kept its command are
+    counted, and ``docs/results.md`` names theirs."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        if row.get("command"):
+            counts[row["command"]] = counts.get(row["command"], 0) + 1
+    said = [f"`{command}` ({count} {'cell' if count == 1 else 'cells'})" for command, count in counts.items()]
+    unnamed = sum(1 for row in rows if not row.get("command"))
+    if unnamed:
+        said.append(
+            f"{unnamed} {'cell' if unnamed == 1 else 'cells'} from before each row kept its command "
+            "(`docs/results.md` names each row's)"
+        )
+    return f"Trained by: {'; '.join(said)}."
+
+
+def left_line(rows: list[dict], planned=ROWS) -> str:
+    """The cells of the whole table (``planned``, every task) that ``rows`` does not hold yet, as the
+    plan sees them now (a third seed joins a cell once its first two reach the target), and the one
+    command that trains them and no finished cell."""
+    caps = {**STEP_CAPS, **{row["env_id"]: row["steps_cap"] for row in rows}}
+    done = {row_key(row) for row in rows}
+    left: dict[tuple[str, str, str], list[int]] = {}
+    for cell in plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned):
+        if cell.key() not in done:
+            left.setdefault((cell.env_id, cell.algo, cell.preset), []).append(cell.seed)
+    if not left:
+        return "Left: none; every planned cell is in the table."
+    cells = "; ".join(
+        f"{env_id} `{algo}` (`{preset}`) seed{'' if len(seeds) == 1 else 's'} {', '.join(map(str, seeds))}"
+        for (env_id, algo, preset), seeds in left.items()
+    )
+    return f"Left: {cells}. `python -m dh2_lite reproduce --to-target` trains them and no finished cell."
 
 
 def row_colours(rows: list[dict]) -> dict[str, str]:
@@ -252,8 +294,8 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
     atomic_write_bytes(path, figure_png(figure, dpi=110))
 
 
-def write_to_target_reports(table: Path, command: str) -> None:
+def write_to_target_reports(table: Path) -> None:
     rows = read_rows(table)
     if rows:
-        atomic_write_bytes(table.with_suffix(".md"), table_to_target_markdown(rows, command).encode())
+        atomic_write_bytes(table.with_suffix(".md"), table_to_target_markdown(rows).encode())
         plot_to_target(rows, table.with_suffix(".png"))
