@@ -85,6 +85,26 @@ def test_to_target_plans_row_by_row_two_seeds_and_a_third_where_both_reached():
     assert [c.seed for c in once if (c.env_id, c.algo) == ("FetchReach-v4", "ddpg_her")] == [0, 1]
 
 
+def test_a_slower_preset_gets_the_same_minutes_of_one_core_not_the_same_steps():
+    """The issue's caps are minutes of one core: the ``paper`` preset, 2.3 times as slow a step, gets
+    2.3 times fewer steps; a ``--cap`` is taken as given for every preset."""
+    from dh2_lite.lessons.table1_to_target import STEP_CAPS, plan_to_target, steps_per_second
+
+    cells = plan_to_target(["FetchReach-v4", "FetchPush-v4"], [])
+    caps = {(cell.env_id, cell.preset): cell.steps_cap for cell in cells}
+    assert caps[("FetchPush-v4", "fast")] == STEP_CAPS["FetchPush-v4"] == 1_000_000
+    assert caps[("FetchPush-v4", "paper")] == 430_000 and caps[("FetchReach-v4", "paper")] == 43_000, caps
+    for env_id in ("FetchReach-v4", "FetchPush-v4"):
+        minutes = {
+            preset: caps[(env_id, preset)] / steps_per_second(preset) / 60 for preset in ("fast", "paper")
+        }
+        assert abs(minutes["paper"] / minutes["fast"] - 1) < 0.01, (
+            f"{env_id}: not the same minutes: {minutes}"
+        )
+    given = plan_to_target(["FetchPush-v4"], [], {"FetchPush-v4": 5_000})
+    assert {cell.steps_cap for cell in given} == {5_000}, "a --cap is every preset's"
+
+
 def test_to_target_chooses_and_reports_on_disjoint_episodes():
     from dh2_lite.lessons.showcase import SHOW_SEED
     from dh2_lite.lessons.table1_to_target import REPORT_EPISODES, REPORT_SEED, SELECTION_EPISODES

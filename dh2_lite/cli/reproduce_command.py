@@ -167,14 +167,15 @@ def _check_mode(args: argparse.Namespace) -> None:
 
 
 def _caps(items: list[str]) -> dict[str, int]:
+    """The step cap of each task ``--cap`` names, for every preset (the others keep ``step_cap``'s)."""
     from dh2_lite.lessons.table1_to_target import STEP_CAPS
 
-    caps = dict(STEP_CAPS)
+    caps: dict[str, int] = {}
     for item in items:
         name, equals, value = item.partition("=")
-        if not equals or name not in caps or not (value.isascii() and value.isdigit()) or int(value) < 1:
+        if not equals or name not in STEP_CAPS or not (value.isascii() and value.isdigit()) or int(value) < 1:
             raise UserError(
-                f"--cap {item!r}: expected TASK=STEPS with TASK one of {', '.join(caps)}, STEPS >= 1"
+                f"--cap {item!r}: expected TASK=STEPS with TASK one of {', '.join(STEP_CAPS)}, STEPS >= 1"
             )
         caps[name] = int(value)
     return caps

@@ -27,6 +27,7 @@ The table's reports (Markdown, figure, the lessons' sentences) are ``lessons.to_
 
 from __future__ import annotations
 
+import math
 import subprocess
 import time
 from collections.abc import Callable
@@ -60,8 +61,9 @@ STEP_CAPS: dict[str, int] = {
     "FetchPickAndPlace-v4": 2_600_000,
     "FetchSlide-v4": 2_600_000,
 }
-"""Environment steps a cell may train: the issue's 5 min / 45 min / 2 h / 2 h of one core, at the
-``REFERENCE_STEPS_PER_SECOND`` of the ``fast`` preset on the idle reference machine."""
+"""Environment steps a ``fast`` cell may train: the issue's 5 min / 45 min / 2 h / 2 h of one core, at
+the ``REFERENCE_STEPS_PER_SECOND`` of the ``fast`` preset on the idle reference machine. Another
+preset gets the same minutes at its own rate (``step_cap``)."""
 
 REFERENCE_STEPS_PER_SECOND = 361.0
 """One serial ``fast`` run on FetchPush on the idle 2-core reference machine (DEVELOPERS.md's
@@ -76,6 +78,17 @@ slower (``docs/results.md``, "The paper preset's speed"). Any other preset is ta
 def steps_per_second(preset: str) -> float:
     """``PRESET_STEPS_PER_SECOND`` of ``preset``, or the ``fast`` preset's rate for one it does not list."""
     return PRESET_STEPS_PER_SECOND.get(preset, REFERENCE_STEPS_PER_SECOND)
+
+
+def step_cap(env_id: str, preset: str, caps: dict[str, int] | None = None) -> int:
+    """The steps a cell of ``preset`` on ``env_id`` may train: ``caps[env_id]`` as given (``--cap``),
+    else the task's ``STEP_CAPS`` in the same minutes of one idle core at the preset's own rate, to two
+    significant figures (the ``paper`` preset's larger networks make its steps 2.3 times as slow, so its
+    FetchPush cap is 430,000 steps, not 1,000,000: the issue's caps are minutes of one core)."""
+    if caps and env_id in caps:
+        return caps[env_id]
+    steps = STEP_CAPS[env_id] * steps_per_second(preset) / REFERENCE_STEPS_PER_SECOND
+    return int(round(steps, 1 - math.floor(math.log10(steps))))
 
 
 ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
@@ -132,19 +145,20 @@ def plan_to_target(
     caps: dict[str, int] | None = None,
     rows: tuple[tuple[str, str, tuple[str, ...]], ...] = ROWS,
 ) -> list[TargetCell]:
-    """Every cell of ``rows`` for ``tasks``, row by row; a third seed where ``done`` shows both
-    first seeds of a cell reached the target."""
-    caps = caps or STEP_CAPS
+    """Every cell of ``rows`` for ``tasks``, row by row, each capped at its ``step_cap`` (``caps``: the
+    tasks whose cap was given); a third seed where ``done`` shows both first seeds of a cell reached
+    the target."""
     finished = {row_key(row): row for row in done}
     cells: list[TargetCell] = []
     for algo, preset, row_tasks in rows:
         for env_id in [task for task in row_tasks if task in tasks]:
             target = PAPER_TABLE_1[env_id][TARGET_OF[algo]]
-            first = [TargetCell(env_id, algo, preset, seed, caps[env_id], target) for seed in SEEDS]
+            cap = step_cap(env_id, preset, caps)
+            first = [TargetCell(env_id, algo, preset, seed, cap, target) for seed in SEEDS]
             cells += first
             results = [finished.get(cell.key()) for cell in first]
             if all(result is not None and result["reached"] for result in results):
-                cells.append(TargetCell(env_id, algo, preset, EXTRA_SEED, caps[env_id], target))
+                cells.append(TargetCell(env_id, algo, preset, EXTRA_SEED, cap, target))
     return cells
 
 

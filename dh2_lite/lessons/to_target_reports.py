@@ -18,11 +18,11 @@ from dh2_lite.lessons.table1_to_target import (
     REPORT_EPISODES,
     REPORT_SEED,
     ROWS,
-    STEP_CAPS,
     TARGET_OF,
     plan_to_target,
     read_rows,
     row_key,
+    step_cap,
     steps_per_second,
 )
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
@@ -234,7 +234,11 @@ def left_line(rows: list[dict], planned=ROWS) -> str:
     """The cells of the whole table (``planned``, every task) that ``rows`` does not hold yet, as the
     plan sees them now (a third seed joins a cell once its first two reach the target), and the one
     command that trains them and no finished cell."""
-    caps = {**STEP_CAPS, **{row["env_id"]: row["steps_cap"] for row in rows}}
+    caps = {  # a table made with --cap: its cells' caps, not the defaults
+        row["env_id"]: row["steps_cap"]
+        for row in rows
+        if row["steps_cap"] != step_cap(row["env_id"], row["preset"])
+    }
     done = {row_key(row) for row in rows}
     left: dict[tuple[str, str, str], list[int]] = {}
     for cell in plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned):
