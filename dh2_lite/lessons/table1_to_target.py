@@ -83,8 +83,8 @@ def steps_per_second(preset: str) -> float:
 def step_cap(env_id: str, preset: str, caps: dict[str, int] | None = None) -> int:
     """The steps a cell of ``preset`` on ``env_id`` may train: ``caps[env_id]`` as given (``--cap``),
     else the task's ``STEP_CAPS`` in the same minutes of one idle core at the preset's own rate, to two
-    significant figures (the ``paper`` preset's larger networks make its steps 2.3 times as slow, so its
-    FetchPush cap is 430,000 steps, not 1,000,000: the issue's caps are minutes of one core)."""
+    significant figures: the issue's caps are minutes of one core, and the ``paper`` preset's larger
+    networks make each of its steps slower, so it gets fewer of them."""
     if caps and env_id in caps:
         return caps[env_id]
     steps = STEP_CAPS[env_id] * steps_per_second(preset) / REFERENCE_STEPS_PER_SECOND
