@@ -63,7 +63,8 @@ print(
 # learning rate in the early stage of training" (§5.5). One number at one budget cannot
 # show that. So `python -m dh2_lite reproduce --to-target` trains every method until its
 # test success reaches the paper's Table 1 number for it (DH² with cloning aims at DH²'s),
-# or a cap in env steps, and records when. Here, DH² is the paper's method (demonstrations
+# or a cap in env steps (5 min on Reach, 45 min on Push, 2 h on PickAndPlace and Slide, of one
+# idle core at its preset's rate), and records when. Here, DH² is the paper's method (demonstrations
 # in every minibatch, nothing else); DH² with cloning adds Nair et al. (2018)'s loss and
 # Q-filter. The selection tests (20 episodes during training) decide when a run has
 # arrived; the success it then reports is measured on 100 *other* episodes. Budgets are
