@@ -79,6 +79,20 @@ def test_panel_renders_and_its_buttons_move_the_arm_and_save(lesson_04, course_d
     assert np.all(demos.action[0, 3:] == 0)  # padded with "hold"
 
 
+def _settled_step(panel, within_s: float = 3.0) -> int:
+    """The panel's step count once two readings 0.3 s apart agree: a busy kernel may still be working
+    through the steps queued before the key came up (seen: two more, 0.3 s after the key-up)."""
+    deadline = time.monotonic() + within_s
+    step = panel.feedback().step
+    while time.monotonic() < deadline:
+        time.sleep(0.3)
+        now = panel.feedback().step
+        if now == step:
+            return step
+        step = now
+    raise AssertionError(f"the arm kept moving for {within_s} s after the key came up (step {step})")
+
+
 def test_holding_a_key_moves_the_arm_at_the_control_rate(lesson_04, screenshots) -> None:
     panel = lesson_04
     page = panel.page
@@ -91,22 +105,20 @@ def test_holding_a_key_moves_the_arm_at_the_control_rate(lesson_04, screenshots)
     time.sleep(1.0)
     page.keyboard.up("ArrowRight")
     held_s = time.monotonic() - started
-    time.sleep(0.3)
-    steps = panel.feedback().step
+    steps = _settled_step(panel)
     rate = steps / held_s
     print(f"holding ArrowRight for {held_s:.2f} s took {steps} steps ({rate:.1f} steps/s; the rate is 25)")
     # At most 25 steps/s over the time the key was held (1 s, longer when a busy machine is slow to
     # deliver the key-up), plus the step of the keydown itself; a busy 2-core machine may be slower.
     assert 8 <= steps <= 25 * held_s + 3, (steps, held_s)
-    after_release = panel.feedback().step
-    time.sleep(0.3)
-    assert panel.feedback().step == after_release, "the arm kept moving after the key came up"
+    time.sleep(0.5)
+    assert panel.feedback().step == steps, "the arm kept moving after the key came up"
     assert image_bytes(panel, "close-up") != before
     # A tap is one step, and the letter keys reach the panel, not JupyterLab's shortcuts
     # (in command mode c copies a cell, o hides outputs, s would be the "down" key here).
     for key in ("w", "s", "o", "c", " "):
         panel.tap(key)
-    assert panel.feedback().step == after_release + 5
+    assert panel.feedback().step == steps + 5
     assert notebook(page).locator(".jp-Cell").count() == cells_before
     assert panel.root.locator(".dh2-teleop-overview").is_visible()
     screenshots.take(page, "lesson04_keyboard")
