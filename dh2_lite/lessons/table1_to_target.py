@@ -134,8 +134,7 @@ class TargetCell:
         return (self.env_id, self.algo, self.preset, self.seed, self.steps_cap, self.target)
 
 
-def row_key(row: dict) -> tuple:
-    """A finished row's identity, as ``TargetCell.key`` gives a cell's."""
+def _row_key(row: dict) -> tuple:
     return (row["env_id"], row["algo"], row["preset"], row["seed"], row["steps_cap"], row["target"])
 
 
@@ -148,7 +147,7 @@ def plan_to_target(
     """Every cell of ``rows`` for ``tasks``, row by row, each capped at its ``step_cap`` (``caps``: the
     tasks whose cap was given); a third seed where ``done`` shows both first seeds of a cell reached
     the target."""
-    finished = {row_key(row): row for row in done}
+    finished = {_row_key(row): row for row in done}
     cells: list[TargetCell] = []
     for algo, preset, row_tasks in rows:
         for env_id in [task for task in row_tasks if task in tasks]:
@@ -162,9 +161,15 @@ def plan_to_target(
     return cells
 
 
+def cells_left(cells: list[TargetCell], rows: list[dict]) -> list[TargetCell]:
+    """The cells of ``cells`` that no finished row of ``rows`` holds, in their order."""
+    done = {_row_key(row) for row in rows}
+    return [cell for cell in cells if cell.key() not in done]
+
+
 def read_rows(path: Path) -> list[dict]:
     """The finished cells of ``path`` (``table1_to_target.json``), each checked for its keys."""
-    return read_table_rows(path, row_key)
+    return read_table_rows(path, _row_key)
 
 
 def remaining_seconds(cells: list[TargetCell], runs_dir: Path, parallel: int) -> float:
@@ -199,10 +204,10 @@ def time_to_target(history: list[dict], target: float) -> dict | None:
 
 
 def _test(
-    cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES, command: str | None = None
+    cell: TargetCell, run_dir: Path, episodes: int = REPORT_EPISODES, reproduce_command: str | None = None
 ) -> dict:
     """The finished cell's row: time to target from its curve, success on ``episodes`` held-out episodes,
-    and ``command``, the ``reproduce`` that trained it (a table is trained in parts, by several)."""
+    and ``reproduce_command``, the command that trained it (a table is trained in parts, by several)."""
     heldout = evaluate_run(run_dir, episodes, REPORT_SEED, cell.name)
     history = run_history(run_dir)
     reached = time_to_target(history, cell.target)
@@ -225,7 +230,7 @@ def _test(
         "report_seeds": [REPORT_SEED, REPORT_SEED + episodes],
         "curve": kept_curve(history),
         "run": str(run_dir),
-        "command": command,
+        "command": reproduce_command,
         "commit": current_commit(),
         "machine": machine(),
     }
@@ -250,8 +255,7 @@ def run_to_target(
     """
     rows = read_rows(table)
     cells = plan(rows)
-    done = {row_key(row) for row in rows}
-    todo = [cell for cell in cells if cell.key() not in done]
+    todo = cells_left(cells, rows)
     hours = remaining_seconds(todo, runs_dir, parallel) / 3600
     presets = sorted({cell.preset for cell in todo} or {"fast"})
     rates = ", ".join(f"{name} {steps_per_second(name):.0f} steps/s" for name in presets)
@@ -265,9 +269,8 @@ def run_to_target(
 
     def waiting() -> list[TargetCell]:
         rows = read_rows(table)
-        finished = {row_key(row) for row in rows}
         busy = {cell.key() for cell in running.values()}
-        return [cell for cell in plan(rows) if cell.key() not in finished and cell.key() not in busy]
+        return [cell for cell in cells_left(plan(rows), rows) if cell.key() not in busy]
 
     queue = waiting()
     try:

@@ -8,6 +8,7 @@ report always says what the table holds, including what is not measured yet.
 from __future__ import annotations
 
 import functools
+from collections import Counter
 from pathlib import Path
 
 from dh2_lite.atomic_files import atomic_write_bytes
@@ -19,9 +20,9 @@ from dh2_lite.lessons.table1_to_target import (
     REPORT_SEED,
     ROWS,
     TARGET_OF,
+    cells_left,
     plan_to_target,
     read_rows,
-    row_key,
     step_cap,
     steps_per_second,
 )
@@ -216,10 +217,7 @@ def commands_line(rows: list[dict]) -> str:
     """Which ``reproduce`` trained which rows: a table is trained in parts (``--algos``, ``--tasks``),
     in several sittings, so no one command made it. Rows from before each row kept its command are
     counted, and ``docs/results.md`` names theirs."""
-    counts: dict[str, int] = {}
-    for row in rows:
-        if row.get("command"):
-            counts[row["command"]] = counts.get(row["command"], 0) + 1
+    counts = Counter(row["command"] for row in rows if row.get("command"))
     said = [f"`{command}` ({count} {'cell' if count == 1 else 'cells'})" for command, count in counts.items()]
     unnamed = sum(1 for row in rows if not row.get("command"))
     if unnamed:
@@ -239,11 +237,9 @@ def left_line(rows: list[dict], planned=ROWS) -> str:
         for row in rows
         if row["steps_cap"] != step_cap(row["env_id"], row["preset"])
     }
-    done = {row_key(row) for row in rows}
     left: dict[tuple[str, str, str], list[int]] = {}
-    for cell in plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned):
-        if cell.key() not in done:
-            left.setdefault((cell.env_id, cell.algo, cell.preset), []).append(cell.seed)
+    for cell in cells_left(plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned), rows):
+        left.setdefault((cell.env_id, cell.algo, cell.preset), []).append(cell.seed)
     if not left:
         return "Left: none; every planned cell is in the table."
     cells = "; ".join(
