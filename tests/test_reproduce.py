@@ -270,16 +270,41 @@ def test_each_row_of_the_figure_keeps_one_colour_in_every_panel():
     assert len(set(colours.values())) == 4, f"the paper preset's dh2 is told from the fast one: {colours}"
 
 
-def test_the_estimate_of_what_is_left_takes_each_cell_at_its_presets_rate(tmp_path):
-    from dh2_lite.lessons.table1_to_target import TargetCell, remaining_seconds, steps_per_second
+def test_the_estimate_of_what_is_left_takes_each_cell_at_the_rate_its_table_measured(tmp_path):
+    from dh2_lite.lessons.table1_to_target import (
+        TargetCell,
+        measured_rate,
+        remaining_seconds,
+        steps_per_second,
+    )
 
     cells = [
         TargetCell("FetchPush-v4", "dh2", name, 0, 1_000_000, 0.99) for name in ("fast", "paper", "smoke")
     ]
-    seconds = [remaining_seconds([cell], tmp_path, 1) for cell in cells]
+    seconds = [remaining_seconds([cell], [], tmp_path, 1) for cell in cells]
     assert seconds[0] == 1_000_000 / 361.0 and seconds[1] == 1_000_000 / steps_per_second("paper")
     assert seconds[1] > 2 * seconds[0] and seconds[2] == seconds[0], "smoke is not listed: fast's rate"
-    assert remaining_seconds(cells, tmp_path, 2) == sum(seconds) / 2
+    assert remaining_seconds(cells, [], tmp_path, 2) == sum(seconds) / 2
+
+    def row(env_id: str, preset: str, steps: int, wall: float) -> dict:
+        return {"env_id": env_id, "preset": preset, "env_steps": steps, "wall_seconds": wall}
+
+    rows = [
+        row("FetchPush-v4", "fast", 300_000, 2_000.0),
+        row("FetchPush-v4", "fast", 100_000, 500.0),
+        row("FetchPush-v4", "paper", 50_000, 100.0),  # another preset
+        row("FetchSlide-v4", "fast", 10_000, 1.0),  # another task
+    ]
+    fast = cells[0]
+    assert measured_rate(fast, rows, tmp_path) == 400_000 / 2_500.0, "the task's and preset's rows together"
+    assert remaining_seconds([fast], rows, tmp_path, 1) == 1_000_000 / 160.0
+
+    run = tmp_path / fast.name
+    run.mkdir()
+    lines = [{"env_steps": 20_000, "wall_seconds": 200.0}, {"env_steps": 40_000, "wall_seconds": 500.0}]
+    (run / "metrics.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    assert measured_rate(fast, rows, tmp_path) == 80.0, "a cell in training: the rate of its own run so far"
+    assert remaining_seconds([fast], rows, tmp_path, 1) == 960_000 / 80.0, "only the steps still to go"
 
 
 def test_the_to_target_table_claims_no_spread_for_a_single_seed():

@@ -172,15 +172,43 @@ def read_rows(path: Path) -> list[dict]:
     return read_table_rows(path, _row_key)
 
 
-def remaining_seconds(cells: list[TargetCell], runs_dir: Path, parallel: int) -> float:
-    """An upper bound on what is left on the idle reference machine: each cell's steps still to go up to
-    its cap, at its preset's rate (``steps_per_second``)."""
+def measured_rate(cell: TargetCell, rows: list[dict], runs_dir: Path) -> float:
+    """Env steps per second of ``cell`` as this table's own training measured it: its run so far, else
+    the finished rows of its task and preset together, else its preset's idle single-run rate
+    (``steps_per_second``). Two cells side by side each run at well under the idle rate of one
+    (``docs/results.md``), so the measured rate is what an estimate of this machine should use."""
+    history = run_history(runs_dir / cell.name)
+    if history and history[-1]["wall_seconds"] > 0:
+        return history[-1]["env_steps"] / history[-1]["wall_seconds"]
+    alike = [
+        r for r in rows if (r["env_id"], r["preset"]) == (cell.env_id, cell.preset) and r["wall_seconds"] > 0
+    ]
+    if alike:
+        return sum(r["env_steps"] for r in alike) / sum(r["wall_seconds"] for r in alike)
+    return steps_per_second(cell.preset)
+
+
+def remaining_seconds(cells: list[TargetCell], rows: list[dict], runs_dir: Path, parallel: int) -> float:
+    """An upper bound on what is left: each cell's steps still to go up to its cap, at its
+    ``measured_rate``, ``parallel`` cells at a time."""
     left = 0.0
     for cell in cells:
         history = run_history(runs_dir / cell.name)
         done = history[-1]["env_steps"] if history else 0
-        left += max(0, cell.steps_cap - done) / steps_per_second(cell.preset)
+        left += max(0, cell.steps_cap - done) / measured_rate(cell, rows, runs_dir)
     return left / max(1, parallel)
+
+
+def _rates_line(cells: list[TargetCell], rows: list[dict], runs_dir: Path) -> str:
+    """Each task and preset of ``cells`` with its ``measured_rate`` (a range where its cells differ)."""
+    rates: dict[str, list[float]] = {}
+    for cell in cells:
+        rates.setdefault(f"{cell.env_id} {cell.preset}", []).append(measured_rate(cell, rows, runs_dir))
+    spans = {
+        name: f"{min(r):.0f}" if round(min(r)) == round(max(r)) else f"{min(r):.0f}-{max(r):.0f}"
+        for name, r in rates.items()
+    }
+    return ", ".join(f"{name} {span}" for name, span in spans.items()) or "none left"
 
 
 def train_arguments(cell: TargetCell, run_dir: Path, demos: Path | None, resume: bool) -> list[str]:
@@ -256,13 +284,12 @@ def run_to_target(
     rows = read_rows(table)
     cells = plan(rows)
     todo = cells_left(cells, rows)
-    hours = remaining_seconds(todo, runs_dir, parallel) / 3600
-    presets = sorted({cell.preset for cell in todo} or {"fast"})
-    rates = ", ".join(f"{name} {steps_per_second(name):.0f} steps/s" for name in presets)
+    hours = remaining_seconds(todo, rows, runs_dir, parallel) / 3600
+    rates = _rates_line(todo, rows, runs_dir)
     bars = CellBars(progress)
     bars.say(
         f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left, at most {hours:.2f} h "
-        f"on an idle 2-core machine ({rates}), {parallel} at a time"
+        f"{parallel} at a time, at the env steps/s this table's runs measured ({rates})"
     )
     demos: dict[str, Path] = {}  # recorded once per task, when its first demonstration cell starts
     running: dict[subprocess.Popen, TargetCell] = {}
