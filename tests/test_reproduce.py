@@ -138,6 +138,8 @@ def test_reproduce_to_target_at_smoke_scale_records_each_cell_once(tmp_path):
     ]  # fmt: skip
     first = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr[-2000:]
+    assert "0 of 2 cells done; 2 left, at most " in first.stderr, first.stderr[:500]
+    assert "measured (FetchReach-v4 smoke 361)" in first.stderr, "no run yet: the idle single-run rate"
     rows = json.loads((tmp_path / "results" / "table1_to_target.json").read_text())["runs"]
     assert sorted(row["seed"] for row in rows) == [0, 1]
     for row in rows:
@@ -147,7 +149,7 @@ def test_reproduce_to_target_at_smoke_scale_records_each_cell_once(tmp_path):
         assert row["command"].startswith("python -m dh2_lite reproduce --to-target --tasks FetchReach-v4")
     assert (tmp_path / "results" / "table1_to_target.png").stat().st_size > 0
     again = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0 and "2 of 2 cells done" in again.stderr, again.stderr[-2000:]
+    assert again.returncode == 0 and "2 of 2 cells done; 0 left\n" in again.stderr, again.stderr[-2000:]
     assert json.loads((tmp_path / "results" / "table1_to_target.json").read_text())["runs"] == rows
 
 

@@ -208,7 +208,7 @@ def _rates_line(cells: list[TargetCell], rows: list[dict], runs_dir: Path) -> st
         name: f"{min(r):.0f}" if round(min(r)) == round(max(r)) else f"{min(r):.0f}-{max(r):.0f}"
         for name, r in rates.items()
     }
-    return ", ".join(f"{name} {span}" for name, span in spans.items()) or "none left"
+    return ", ".join(f"{name} {span}" for name, span in spans.items())
 
 
 def train_arguments(cell: TargetCell, run_dir: Path, demos: Path | None, resume: bool) -> list[str]:
@@ -285,12 +285,14 @@ def run_to_target(
     cells = plan(rows)
     todo = cells_left(cells, rows)
     hours = remaining_seconds(todo, rows, runs_dir, parallel) / 3600
-    rates = _rates_line(todo, rows, runs_dir)
     bars = CellBars(progress)
-    bars.say(
-        f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left, at most {hours:.2f} h "
-        f"{parallel} at a time, at the env steps/s this table's runs measured ({rates})"
+    estimate = (
+        f", at most {hours:.2f} h with {parallel} at a time, at the env steps/s this table's runs "
+        f"measured ({_rates_line(todo, rows, runs_dir)})"
+        if todo
+        else ""
     )
+    bars.say(f"{len(cells) - len(todo)} of {len(cells)} cells done; {len(todo)} left{estimate}")
     demos: dict[str, Path] = {}  # recorded once per task, when its first demonstration cell starts
     running: dict[subprocess.Popen, TargetCell] = {}
 
