@@ -342,6 +342,7 @@ def test_the_to_target_table_names_the_commands_of_its_rows_and_the_cells_left()
         return {
             "env_id": env_id, "algo": algo, "preset": preset, "seed": seed, "reached": reached,
             "steps_cap": cap or STEP_CAPS[env_id], "target": target, "command": command,
+            "env_steps": 6_000, "wall_seconds": 30.0,  # 200 env steps/s
         }  # fmt: skip
 
     first = "python -m dh2_lite reproduce --to-target --algos ddpg_her"
@@ -356,6 +357,10 @@ def test_the_to_target_table_names_the_commands_of_its_rows_and_the_cells_left()
         "Left: FetchReach-v4 `ddpg_her` (`fast`) seed 2; FetchPush-v4 `ddpg_her` (`fast`) seed 2; "
         "FetchPush-v4 `dh2` (`paper`) seeds 0, 1."
     ), f"both first seeds reached, so the third is left: {left}"
+    hours = (100_000 / 200 + 1_000_000 / 200 + 2 * 430_000 / 156.5) / 3600  # no paper row yet: its idle rate
+    assert left.endswith(
+        f"at most {hours:.1f} h of one core, each to its cap at the env steps/s of this table's rows."
+    )
     rows[1]["reached"] = False
     missed = left_line(rows, planned)
     assert "FetchPush-v4 `ddpg_her` (`fast`) seed 2" not in missed, f"no third seed after a miss: {missed}"

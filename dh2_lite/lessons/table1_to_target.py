@@ -172,12 +172,13 @@ def read_rows(path: Path) -> list[dict]:
     return read_table_rows(path, _row_key)
 
 
-def measured_rate(cell: TargetCell, rows: list[dict], runs_dir: Path) -> float:
-    """Env steps per second of ``cell`` as this table's own training measured it: its run so far, else
-    the finished rows of its task and preset together, else its preset's idle single-run rate
-    (``steps_per_second``). Two cells side by side each run at well under the idle rate of one
-    (``docs/results.md``), so the measured rate is what an estimate of this machine should use."""
-    history = run_history(runs_dir / cell.name)
+def measured_rate(cell: TargetCell, rows: list[dict], runs_dir: Path | None) -> float:
+    """Env steps per second of ``cell`` as this table's own training measured it: its run so far (in
+    ``runs_dir``, where given), else the finished rows of its task and preset together, else its
+    preset's idle single-run rate (``steps_per_second``). Two cells side by side each run at well
+    under the idle rate of one (``docs/results.md``), so the measured rate is what an estimate of
+    this machine should use."""
+    history = [] if runs_dir is None else run_history(runs_dir / cell.name)
     if history and history[-1]["wall_seconds"] > 0:
         return history[-1]["env_steps"] / history[-1]["wall_seconds"]
     alike = [

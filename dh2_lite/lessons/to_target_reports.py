@@ -21,6 +21,7 @@ from dh2_lite.lessons.table1_to_target import (
     ROWS,
     TARGET_OF,
     cells_left,
+    measured_rate,
     plan_to_target,
     read_rows,
     step_cap,
@@ -230,15 +231,17 @@ def commands_line(rows: list[dict]) -> str:
 
 def left_line(rows: list[dict], planned=ROWS) -> str:
     """The cells of the whole table (``planned``, every task) that ``rows`` does not hold yet, as the
-    plan sees them now (a third seed joins a cell once its first two reach the target), and the one
-    command that trains them and no finished cell."""
+    plan sees them now (a third seed joins a cell once its first two reach the target), the one
+    command that trains them and no finished cell, and an upper bound on their hours of one core: each
+    cell's whole cap at ``measured_rate`` of the rows (the md cannot see a cell's run in progress)."""
     caps = {  # a table made with --cap: its cells' caps, not the defaults
         row["env_id"]: row["steps_cap"]
         for row in rows
         if row["steps_cap"] != step_cap(row["env_id"], row["preset"])
     }
     left: dict[tuple[str, str, str], list[int]] = {}
-    for cell in cells_left(plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned), rows):
+    todo = cells_left(plan_to_target(list(FETCH_ENV_IDS), rows, caps, planned), rows)
+    for cell in todo:
         left.setdefault((cell.env_id, cell.algo, cell.preset), []).append(cell.seed)
     if not left:
         return "Left: none; every planned cell is in the table."
@@ -246,7 +249,11 @@ def left_line(rows: list[dict], planned=ROWS) -> str:
         f"{env_id} `{algo}` (`{preset}`) seed{'' if len(seeds) == 1 else 's'} {', '.join(map(str, seeds))}"
         for (env_id, algo, preset), seeds in left.items()
     )
-    return f"Left: {cells}. `python -m dh2_lite reproduce --to-target` trains them and no finished cell."
+    hours = sum(cell.steps_cap / measured_rate(cell, rows, None) for cell in todo) / 3600
+    return (
+        f"Left: {cells}. `python -m dh2_lite reproduce --to-target` trains them and no finished cell: "
+        f"at most {hours:.1f} h of one core, each to its cap at the env steps/s of this table's rows."
+    )
 
 
 def row_colours(rows: list[dict]) -> dict[str, str]:
