@@ -49,12 +49,11 @@ from dh2_lite.lessons.reproduction import (
     evaluate_run,
     holds_saved_run,
     kept_curve,
-    machine,
     read_table_rows,
     row_curve,
     train_arguments,
 )
-from dh2_lite.lessons.results import current_commit
+from dh2_lite.lessons.results import current_commit, machine
 from dh2_lite.lessons.table1_to_target import (
     REFERENCE_STEPS_PER_SECOND,
     REPORT_EPISODES,

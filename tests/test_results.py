@@ -178,3 +178,16 @@ def test_a_rows_curve_is_the_kept_one_else_its_run_folders(tmp_path):
     measured = {"env_steps": 2000, "wall_seconds": 9.0, "success_rate": 0.3}
     assert row_curve(row() | {"run": str(folder)}) == [measured]
     assert row_curve(row() | {"run": str(tmp_path / "gone")}) == [], "an old row whose folder is gone"
+
+
+def test_a_rows_machine_names_its_processor(tmp_path: Path):
+    """Minutes compare only on the same kind of core, and this project's machines have differed."""
+    import platform
+
+    from dh2_lite.lessons.results import cpu_model, machine
+
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nvendor_id\t: X\nmodel name\t: Some CPU 9000\nprocessor\t: 1\n")
+    assert cpu_model(cpuinfo) == "Some CPU 9000", "the first model name line, without its key"
+    assert cpu_model(tmp_path / "missing") == (platform.processor() or "unknown processor")
+    assert f"({cpu_model()})" in machine()

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import ctypes
 import json
-import os
-import platform
 import signal
 import subprocess
 import sys
@@ -38,7 +36,7 @@ from dh2_lite.checks import check_regular_file
 from dh2_lite.errors import UserError, first_line
 from dh2_lite.json_output import to_json
 from dh2_lite.lessons.cell_progress import CellBars, run_history
-from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, group_over_seeds
+from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, group_over_seeds, machine
 from dh2_lite.rl.config import DEMONSTRATION_ALGORITHMS
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
 
@@ -322,11 +320,6 @@ def _test(cell: Cell, run_dir: Path, episodes: int) -> dict:
         "commit": current_commit(),
         "machine": machine(),
     }
-
-
-def machine() -> str:
-    """A short description of this machine, for the table."""
-    return f"{os.cpu_count()} CPU cores, {platform.machine()}, {platform.system()} {platform.release()}"
 
 
 def _duration(seconds: float) -> str:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import subprocess
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -48,6 +49,29 @@ def current_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return completed.stdout.strip() or None
+
+
+def machine() -> str:
+    """A short description of this machine, for the table: its processor too, since the minutes of a
+    row compare only with those of the same kind of core (this project's 2-core machines have been
+    Intel Xeons and AMD EPYCs)."""
+    return (
+        f"{os.cpu_count()} CPU cores ({cpu_model()}), {platform.machine()}, "
+        f"{platform.system()} {platform.release()}"
+    )
+
+
+def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The processor's name: Linux's first ``model name`` line of ``cpuinfo``, else what ``platform``
+    says (empty on some systems: then "unknown processor")."""
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and value.strip():
+                return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown processor"
 
 
 def record_result(row: dict, path: str | os.PathLike) -> None:

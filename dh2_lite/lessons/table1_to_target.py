@@ -47,10 +47,9 @@ from dh2_lite.lessons.reproduction import (
     evaluate_run,
     holds_saved_run,
     kept_curve,
-    machine,
     read_table_rows,
 )
-from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit
+from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, machine
 from dh2_lite.rl.config import DEMONSTRATION_ALGORITHMS
 from dh2_lite.run.training_run import EVAL_SEED
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
