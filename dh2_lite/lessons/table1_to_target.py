@@ -174,9 +174,9 @@ def read_rows(path: Path) -> list[dict]:
 def measured_rate(cell: TargetCell, rows: list[dict], runs_dir: Path | None) -> float:
     """Env steps per second of ``cell`` as this table's own training measured it: its run so far (in
     ``runs_dir``, where given), else the finished rows of its task and preset together, else its
-    preset's idle single-run rate (``steps_per_second``). Two cells side by side each run at well
-    under the idle rate of one (``docs/results.md``), so the measured rate is what an estimate of
-    this machine should use."""
+    preset's idle single-run rate (``steps_per_second``). That rate is one machine's, early in a run;
+    the table's cells have run well below it on other machines and on shared ones
+    (``docs/results.md``), so the rate this table measured is what an estimate should use."""
     history = [] if runs_dir is None else run_history(runs_dir / cell.name)
     if history and history[-1]["wall_seconds"] > 0:
         return history[-1]["env_steps"] / history[-1]["wall_seconds"]
