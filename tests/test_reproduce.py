@@ -316,7 +316,7 @@ def test_the_to_target_table_claims_no_spread_for_a_single_seed():
     def row(seed, heldout):
         return {
             "env_id": "FetchPush-v4", "algo": "dh2", "preset": "fast", "seed": seed, "target": 0.99,
-            "steps_cap": 1_000_000, "reached": True, "env_steps_to_target": 136_000,
+            "steps_cap": 1_000_000, "reached": True, "env_steps_to_target": 136_000, "env_steps": 300_000,
             "wall_seconds_to_target": 826.9, "wall_seconds": 1800.0, "heldout_success": heldout,
             "report_seeds": [3_000_000, 3_000_100], "machine": "test",
         }  # fmt: skip
