@@ -347,10 +347,14 @@ def test_the_to_target_table_names_the_commands_of_its_rows_and_the_cells_left()
 
     first = "python -m dh2_lite reproduce --to-target --algos ddpg_her"
     second = "python -m dh2_lite reproduce --to-target"
-    rows = [row("FetchPush-v4", "ddpg_her", seed, command=first) for seed in (0, 1)]
+    rows = [row("FetchPush-v4", "ddpg_her", 0, command=first)]
+    elsewhere = first + " --results /srv/results --runs=/srv/runs --no-progress"  # its own machine's folders
+    rows += [row("FetchPush-v4", "ddpg_her", 1, command=elsewhere)]
     rows += [row("FetchReach-v4", "ddpg_her", 0, command=second), row("FetchReach-v4", "ddpg_her", 1)]
     said = commands_line(rows)
-    assert said.startswith(f"Trained by: `{first}` (2 cells); `{second}` (1 cell); 1 cell from before"), said
+    assert said.startswith(f"Trained by: `{first}` (2 cells); `{second}` (1 cell); 1 cell from before"), (
+        f"the same cells trained, whatever folders each used: {said}"
+    )
     planned = (("ddpg_her", "fast", ("FetchReach-v4", "FetchPush-v4")), ("dh2", "paper", ("FetchPush-v4",)))
     left = left_line(rows, planned)
     assert left.startswith(

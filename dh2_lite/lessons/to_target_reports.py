@@ -8,6 +8,7 @@ report always says what the table holds, including what is not measured yet.
 from __future__ import annotations
 
 import functools
+import shlex
 from collections import Counter
 from pathlib import Path
 
@@ -218,7 +219,7 @@ def commands_line(rows: list[dict]) -> str:
     """Which ``reproduce`` trained which rows: a table is trained in parts (``--algos``, ``--tasks``),
     in several sittings, so no one command made it. Rows from before each row kept its command are
     counted, and ``docs/results.md`` names theirs."""
-    counts = Counter(row["command"] for row in rows if row.get("command"))
+    counts = Counter(what_it_trained(row["command"]) for row in rows if row.get("command"))
     said = [f"`{command}` ({count} {'cell' if count == 1 else 'cells'})" for command, count in counts.items()]
     unnamed = sum(1 for row in rows if not row.get("command"))
     if unnamed:
@@ -226,7 +227,29 @@ def commands_line(rows: list[dict]) -> str:
             f"{unnamed} {'cell' if unnamed == 1 else 'cells'} from before each row kept its command "
             "(`docs/results.md` names each row's)"
         )
-    return f"Trained by: {'; '.join(said)}."
+    return f"Trained by: {'; '.join(said)} (each row's JSON keeps its whole command, folders included)."
+
+
+WHERE_OPTIONS = {"--results": 1, "--runs": 1, "--no-progress": 0}
+"""``reproduce``'s options that say where it keeps its files and how it shows progress, with the
+number of values each takes: they change nothing a cell learns."""
+
+
+def what_it_trained(command: str) -> str:
+    """``command`` without its ``WHERE_OPTIONS``: what a reader runs to train the same cells, where a
+    row's own command names folders of the machine that trained it."""
+    words = shlex.split(command)
+    kept: list[str] = []
+    skip = 0
+    for word in words:
+        option = word.split("=", 1)[0]
+        if skip:
+            skip -= 1
+        elif option in WHERE_OPTIONS:
+            skip = 0 if "=" in word else WHERE_OPTIONS[option]
+        else:
+            kept.append(word)
+    return shlex.join(kept)
 
 
 def left_line(rows: list[dict], planned=ROWS) -> str:
