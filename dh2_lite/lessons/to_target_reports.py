@@ -227,7 +227,8 @@ def commands_line(rows: list[dict]) -> str:
             f"{unnamed} {'cell' if unnamed == 1 else 'cells'} from before each row kept its command "
             "(`docs/results.md` names each row's)"
         )
-    return f"Trained by: {'; '.join(said)} (each row's JSON keeps its whole command, folders included)."
+    kept = " Each row's JSON keeps its whole command, folders included." if counts else ""
+    return f"Trained by: {'; '.join(said)}.{kept}"
 
 
 WHERE_OPTIONS = {"--results": 1, "--runs": 1, "--no-progress": 0}
