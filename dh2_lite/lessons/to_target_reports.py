@@ -274,8 +274,9 @@ def left_line(rows: list[dict], planned=ROWS) -> str:
         for (env_id, algo, preset), seeds in left.items()
     )
     hours = sum(cell.steps_cap / measured_rate(cell, rows, None) for cell in todo) / 3600
+    them = "it" if len(todo) == 1 else "them"
     return (
-        f"Left: {cells}. `python -m dh2_lite reproduce --to-target` trains them and no finished cell: "
+        f"Left: {cells}. `python -m dh2_lite reproduce --to-target` trains {them} and no finished cell: "
         f"at most {hours:.1f} h of one core, each to its cap at the env steps/s of this table's rows."
     )
 
