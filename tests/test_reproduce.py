@@ -286,7 +286,10 @@ def test_the_estimate_of_what_is_left_takes_each_cell_at_the_rate_its_table_meas
     seconds = [remaining_seconds([cell], [], tmp_path, 1) for cell in cells]
     assert seconds[0] == 1_000_000 / 361.0 and seconds[1] == 1_000_000 / steps_per_second("paper")
     assert seconds[1] > 2 * seconds[0] and seconds[2] == seconds[0], "smoke is not listed: fast's rate"
-    assert remaining_seconds(cells, [], tmp_path, 2) == sum(seconds) / 2
+    assert remaining_seconds(cells, [], tmp_path, 2) == max(seconds[0] + seconds[2], seconds[1]), (
+        "in order, each cell in the first free slot"
+    )
+    assert remaining_seconds(cells[:1], [], tmp_path, 2) == seconds[0], "one cell uses one core"
 
     def row(env_id: str, preset: str, steps: int, wall: float) -> dict:
         return {"env_id": env_id, "preset": preset, "env_steps": steps, "wall_seconds": wall}
