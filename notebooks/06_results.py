@@ -70,7 +70,10 @@ print(
 # arrived; the success it then reports is measured on 100 *other* episodes. Budgets are
 # env steps, so a run means the same on a busy machine; the time beside them is those
 # steps at 361 steps/s, one serial `fast` run on one idle core of the 2-core reference
-# machine (157 steps/s for the `paper` preset, whose networks are larger). The sentences
+# machine (157 steps/s for the `paper` preset, whose networks are larger). Those minutes
+# leave out the 20 selection episodes after every 2,000 steps: on the 2-core machine
+# where that was measured, the tests took about a sixth of a cell's time
+# (`docs/results.md`, Table 1 to the paper's number). The sentences
 # below are written from `results/table1_to_target.json`, so they say what the table
 # holds, including what is not measured yet.
 
