@@ -29,6 +29,16 @@ def test_the_default_table_fits_three_hours_on_two_cores():
         DEFAULT_BUDGETS_S["FetchPush-v4"]
     }
     assert planned_seconds(cells, parallel=2) <= 3 * 3600
+    one = planned_seconds(cells[:1], parallel=1)
+    assert planned_seconds(cells[:1], parallel=2) == one, "one cell left uses one core, not half of two"
+
+
+def test_cells_start_in_order_in_the_first_free_slot():
+    from dh2_lite.lessons.reproduction import finish_seconds
+
+    assert finish_seconds([10.0, 1.0, 1.0, 1.0], 2) == 10.0, "the short ones share the other slot"
+    assert finish_seconds([1.0, 1.0, 10.0], 2) == 11.0, "the long one starts when a slot frees"
+    assert finish_seconds([3.0, 4.0], 1) == 7.0 and finish_seconds([], 2) == 0.0
 
 
 @pytest.mark.slow

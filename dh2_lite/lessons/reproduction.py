@@ -111,8 +111,16 @@ def plan(
 
 
 def planned_seconds(cells: list[Cell], parallel: int, test_seconds: float = 30.0) -> float:
-    """Wall-clock estimate of a plan: training and testing spread over ``parallel`` slots."""
-    return sum(cell.budget_s + test_seconds for cell in cells) / parallel
+    """Wall-clock estimate of a plan: each cell's training and testing, ``parallel`` at a time."""
+    return finish_seconds([cell.budget_s + test_seconds for cell in cells], parallel)
+
+
+def finish_seconds(durations: list[float], parallel: int) -> float:
+    """Seconds until ``parallel`` slots end jobs of ``durations`` seconds, each in the first free slot."""
+    slots = [0.0] * max(1, parallel)  # seconds until each slot is free
+    for seconds in durations:
+        slots[slots.index(min(slots))] += seconds
+    return max(slots)
 
 
 def read_table_rows(path: Path, check_row: Callable[[dict], object] | None = None) -> list[dict]:

@@ -190,14 +190,13 @@ def measured_rate(cell: TargetCell, rows: list[dict], runs_dir: Path | None) -> 
 
 def remaining_seconds(cells: list[TargetCell], rows: list[dict], runs_dir: Path, parallel: int) -> float:
     """An upper bound on what is left: each cell's steps still to go up to its cap, at its
-    ``measured_rate``, ``parallel`` cells at a time. Cells start in order in the first free slot,
-    as ``reproduce_to_target`` starts them, so one long cell is not shortened by an idle slot."""
-    slots = [0.0] * max(1, parallel)  # seconds until each slot is free
+    ``measured_rate``, ``parallel`` cells at a time (``reproduction.finish_seconds``)."""
+    seconds = []
     for cell in cells:
         history = run_history(runs_dir / cell.name)
         done = history[-1]["env_steps"] if history else 0
-        slots[slots.index(min(slots))] += max(0, cell.steps_cap - done) / measured_rate(cell, rows, runs_dir)
-    return max(slots)
+        seconds.append(max(0, cell.steps_cap - done) / measured_rate(cell, rows, runs_dir))
+    return reproduction.finish_seconds(seconds, parallel)
 
 
 def _rates_line(cells: list[TargetCell], rows: list[dict], runs_dir: Path) -> str:
