@@ -298,9 +298,8 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
     """``table1_to_target.png``: per task, selection success against environment steps, each row's
     mean and its seeds' spread, the paper's numbers as dashed lines in their method's colour. The top
     axis reads the steps as minutes of one idle core at ``REFERENCE_STEPS_PER_SECOND``, the ``fast``
-    preset's rate: the
-    budgets are steps, so the minutes are the reference machine's, not those the rows were measured in
-    (the ``paper`` preset's rows take longer per step: ``steps_per_second``)."""
+    preset's rate: the budgets are steps, so the minutes are the reference machine's, not those the
+    rows were measured in (the ``paper`` preset's rows take longer per step: ``steps_per_second``)."""
     from dh2_lite.plotting import ALGORITHM_COLOURS, figure_png, offscreen_figure, plot_mean_with_band
 
     tasks = [env_id for env_id in FETCH_ENV_IDS if any(row["env_id"] == env_id for row in rows)]
