@@ -167,6 +167,16 @@ ALGORITHM_COLOURS = {"ddpg_her": "C1", "dh2": "C0", "dh2_bc": "C2", "ddpg": "C3"
 """One colour per algorithm in every final-success plot, so the paper's line matches its runs."""
 
 
+def draw_paper_lines(ax, paper: dict[str, float]) -> None:
+    """The paper's numbers (algorithm → its Table 1 success rate) as dashed lines in each
+    algorithm's colour, named in the legend, so the paper's line matches its runs."""
+    for algo, value in paper.items():
+        colour = ALGORITHM_COLOURS.get(algo, "C2")
+        ax.axhline(value, color=colour, ls="--", lw=1, label=f"paper {algo}: {value:.2f}")
+    if paper:
+        ax.legend(fontsize=7)
+
+
 def plot_final_success(
     cells: Sequence, paper: dict[str, float] | None = None, ax=None, title: str | None = None
 ):
@@ -201,9 +211,7 @@ def plot_final_success(
         ax.errorbar(column, cell.mean, yerr=cell.std, color=colour, capsize=5, lw=1.5)
         offsets = np.linspace(-0.15, 0.15, len(cell.success_rates)) if len(cell.success_rates) > 1 else [0.0]
         ax.scatter(column + np.asarray(offsets), cell.success_rates, color=colour, s=20, zorder=3)
-    for algo, value in (paper or {}).items():
-        colour = ALGORITHM_COLOURS.get(algo, "C2")
-        ax.axhline(value, color=colour, ls="--", lw=1, label=f"paper {algo}: {value:.2f}")
+    draw_paper_lines(ax, paper or {})
     ax.set_xticks(
         range(len(cells)),
         [f"{cell.algo}\n{cell.preset}, {cell.budget_seconds:.0f} s" for cell in cells],
@@ -215,8 +223,6 @@ def plot_final_success(
     ax.set_ylim(-0.02, 1.05)
     ax.set_ylabel("success on fresh episodes\n(dots: seeds; bar: mean ± std)")
     ax.grid(alpha=0.3, axis="y")
-    if paper:
-        ax.legend(fontsize=7)
     if title:
         ax.set_title(title)
     ax.figure.tight_layout()

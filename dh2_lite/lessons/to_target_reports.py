@@ -300,7 +300,7 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
     axis reads the steps as minutes of one idle core at ``REFERENCE_STEPS_PER_SECOND``, the ``fast``
     preset's rate: the budgets are steps, so the minutes are the reference machine's, not those the
     rows were measured in (the ``paper`` preset's rows take longer per step: ``steps_per_second``)."""
-    from dh2_lite.plotting import ALGORITHM_COLOURS, figure_png, offscreen_figure, plot_mean_with_band
+    from dh2_lite.plotting import draw_paper_lines, figure_png, offscreen_figure, plot_mean_with_band
 
     tasks = [env_id for env_id in FETCH_ENV_IDS if any(row["env_id"] == env_id for row in rows)]
     colours = row_colours(rows)
@@ -317,10 +317,7 @@ def plot_to_target(rows: list[dict], path: Path) -> None:
         top.set_xlabel(
             f"minutes of one idle core, preset fast ({REFERENCE_STEPS_PER_SECOND:.0f} steps/s)", fontsize=8
         )
-        for method, value in PAPER_TABLE_1[env_id].items():  # in the colour of the method's own runs
-            colour = ALGORITHM_COLOURS.get(method, "grey")
-            ax.axhline(value, linestyle="--", linewidth=1, color=colour, label=f"paper {method}: {value:.2f}")
-        ax.legend(fontsize=7)
+        draw_paper_lines(ax, PAPER_TABLE_1[env_id])
     figure.tight_layout()
     atomic_write_bytes(path, figure_png(figure, dpi=110))
 
