@@ -148,8 +148,41 @@ print(f"largest difference between autograd and the DPG formula: {gap:.1e}")
 # actions. Its gain, as Silver et al. put it, is that it integrates over states only,
 # where the stochastic policy gradient integrates over states and actions, so it may need
 # fewer samples to estimate (less variance), most of all when actions have many dimensions.
+#
+# The next cell measures it on a toy of ours: a state $s \sim \mathcal{N}(0, I_d)$, a critic
+# $Q(s, a) = -\lVert a - 2s\rVert^2$ held fixed, and one weight $\theta$ in $\mu(s) = \theta s$. It
+# estimates $\nabla_\theta J$ from batches of 64 states, deterministically (the formula above) and
+# stochastically, with $a \sim \mathcal{N}(\theta s, 0.3^2 I)$ and the score-function estimate
+# $\nabla_\theta \log\pi(a\,|\,s)\,Q(s, a)$ (no baseline, which would lower its spread), and plots
+# how far the estimates scatter around the true gradient as the action gets more dimensions $d$.
+
+# %%
+rng = np.random.default_rng(0)
+theta, sigma, batch, dims = 1.0, 0.3, 64, (1, 4, 16)
+spread = {"deterministic": [], "stochastic (score function)": []}
+for d in dims:
+    estimates = {name: [] for name in spread}
+    for _ in range(300 if SMOKE else 2000):
+        s = rng.standard_normal((batch, d))
+        grad_q = -2 * (theta * s - 2 * s)  # ∇_a Q at a = μ(s); ∇_θ μ = s
+        estimates["deterministic"].append(np.mean(np.sum(s * grad_q, axis=1)))
+        a = theta * s + sigma * rng.standard_normal((batch, d))
+        score = np.sum((a - theta * s) * s, axis=1) / sigma**2  # ∇_θ log π(a | s)
+        estimates["stochastic (score function)"].append(np.mean(score * -np.sum((a - 2 * s) ** 2, axis=1)))
+    for name, values in estimates.items():  # the true gradient is −2(θ − 2)d = 2d
+        spread[name].append(np.std(values) / (2 * d))
+figure, axis = plt.subplots(figsize=(5, 3))
+for name, values in spread.items():
+    axis.plot(dims, values, "o-", label=name)
+axis.set(xscale="log", yscale="log", xticks=dims, xticklabels=dims, xlabel="action dimensions d")
+axis.set(ylabel="std of the estimate / true gradient")
+axis.legend()
+plt.show()
 
 # %% [markdown]
+# At each $d$ the deterministic estimate scatters less than the stochastic one, and the gap widens as
+# $d$ grows: the stochastic estimate averages over the noise in every action dimension as well.
+#
 # ## Why the critic is frozen during the actor step
 #
 # The actor's loss $-Q(s,\mu(s))$ is computed *through* the critic, so its gradient

@@ -213,9 +213,7 @@ print(f"your guess: {my_guess} (for seed 0)")
 # | 13 | every `target_update_interval` updates: θ′ ← τθ + (1 − τ)θ′ | `rl.losses.soft_update_` (2.4) |
 # | 14 | every `cycles_per_epoch` cycles: test μ, without noise | `tasks.evaluation.evaluate` |
 #
-# The normalisers of line 4 standardise each input of the networks with its running mean and
-# standard deviation, then clip it (`rl.normalizer`). Which call runs lines 6–9 and which lines
-# 10–13, and what `ddpg` does with them: the appendix at the end of the lesson.
+# Which call runs lines 6–9 and which 10–13, and what line 4's normalisers do: the appendix.
 #
 # ### How many successes does a batch hold? Move `k`.
 #
@@ -353,15 +351,14 @@ for label, seeds in {**by_strategy, **by_k}.items():  # the same two numbers for
 # Every number here is a test of the greedy policy on 20 fresh episodes, taken after each
 # cycle of training; "best" is the best such test over a run (an optimistic number: it picks
 # the luckiest test), "last 5" the mean of the run's last five tests (what the run ended at).
-# Measured with three seeds (`python bench/bench_bit_flipping.py`, the same settings; the
-# table is in `docs/results.md`): future, episode and $k = 1, 8$ first test at 0.5 after
-# 224–304 episodes, final after 448–496. Their last five tests (up to the first test at 1.0,
-# where each of these runs stopped) average 0.81–0.95, while random and $k = 0$ end their
-# 1,000 episodes at 0.00–0.01 (best 0.05–0.10). At $n = 15$, DQN + HER's last five tests of 1,600
-# episodes average 0.79–0.86
-# (best 0.90–0.95), and plain DQN's are 0.00 (best 0.05, in one seed: one test episode in
-# 20). An episode counts as solved when the goal was reached at some step, as in the
-# HER paper, which reports DQN + HER solving up to $n = 50$ bits.
+# Over three seeds (`python bench/bench_bit_flipping.py`; the table is in `docs/results.md`):
+# future, episode and $k = 1, 8$ first test at 0.5 after 224–304 episodes, final after 448–496.
+# Their last five tests (each run stopped at its first test at 1.0) average 0.81–0.95, while
+# random and $k = 0$ end their 1,000 episodes at 0.00–0.01 (best 0.05–0.10). At $n = 15$, DQN +
+# HER's last five tests of 1,600 episodes average 0.79–0.86 (best 0.90–0.95), and plain DQN's
+# are 0.00 (best 0.05, in one seed: one test episode in 20). An episode counts as solved when
+# the goal was reached at some step, as in the HER paper, which reports DQN + HER solving up to
+# $n = 50$ bits.
 #
 # ## DDPG + HER on the 8 bits that defeated DDPG in lesson 02b
 #
@@ -528,7 +525,8 @@ _ = check("03", answers)
 # `critic_targets`, then the two optimiser steps (11, 12) and the soft update (13). Line 12
 # calls `rl.losses.dh2_actor_loss` (4.4), which on a batch with no demonstration rows is
 # `actor_loss`. Line 4 is `EpisodeReplayBuffer.add_episodes` and
-# `DDPGAgent.update_normalizers`.
+# `DDPGAgent.update_normalizers`; the normalisers standardise each input of the networks with its
+# running mean and standard deviation, then clip it (`rl.normalizer`).
 #
 # **What a broken exercise breaks.** By what each lesson's code calls, a broken exercise breaks
 # these lessons:

@@ -28,8 +28,8 @@
 # gets a behaviour-cloning (BC) term on the demonstration rows, kept only where the
 # critic rates the demonstrated action above the actor's own (the **Q-filter**). Both the
 # BC loss and the Q-filter are from Nair et al. (2018), "Overcoming Exploration in
-# Reinforcement Learning with Demonstrations". `dh2` (and `preset("paper")`, with
-# `bc_weight=0`) train without them, as the paper describes. The actor loss of DH² with
+# Reinforcement Learning with Demonstrations". `dh2` (and `preset("paper")`) trains without
+# them, as the paper describes. The actor loss of DH² with
 # cloning (`rl.losses.dh2_actor_loss`, named before the methods were; with $\lambda = 0$ it is
 # DDPG's, the paper's DH²'s) is
 #
@@ -168,19 +168,17 @@ if class_budget:
 print(stopping_test_sentence(to_target))
 
 # %% [markdown]
-# So DDPG + HER is not unable: its selection tests cross the paper's number for it, after several
-# times the steps of either method with demonstrations (the ratios above). At a class budget, the
-# grey band, it has not taken off.
+# So DDPG + HER is not unable: its selection tests cross the paper's number, after several times
+# the steps of either method with demonstrations (the ratios above). At a class budget (the grey
+# band) it has not taken off.
 #
 # ## The whole algorithm: DDPG, DDPG + HER and DH² on one page
 #
-# Lessons 02 and 03 built DDPG and HER; this lesson adds the demonstration buffer. Here are all
-# three at once, as the library runs them: lesson 03's box of DDPG + HER, grown. Lines marked `+`
-# are new in this lesson, the demonstration lines. Untagged lines are DDPG; `[HER]` lines are what
-# `ddpg_her` adds; `[DH²]` lines what `dh2` adds, the course's reading of the paper's method:
-# demonstration transitions mixed into every minibatch, and no cloning loss. The `[BC]` line is
-# `dh2_bc`'s alone (Nair et al. 2018), not the DH² paper's. The figure after it draws the same
-# pieces (`dh2_lite.lessons.architecture`).
+# Lesson 03's box of DDPG + HER, grown by the demonstration buffer, as the library runs it.
+# Untagged lines are DDPG; `[HER]` lines are what `ddpg_her` adds; `[DH²]` lines (marked `+`, new
+# here) what `dh2` adds, the course's reading of the paper's method: demonstration transitions in
+# every minibatch, no cloning loss. The `[BC]` line is `dh2_bc`'s alone (Nair et al. 2018), not the
+# DH² paper's. The figure after it draws the same pieces (`dh2_lite.lessons.architecture`).
 #
 # ```text
 #  1  initialise actor μ and critic Q; target copies μ′ ← μ, Q′ ← Q

@@ -186,9 +186,8 @@ print(f"share of states with Q > G_t + 1 (a sure overestimate of more than 1): {
 # episodes' states, where those episodes collected −7.50: a bias of +6.78, at a test success of
 # 0.40. Failed episodes return about −32 from their first step, and the critic gave nearly all of
 # their states about −1.3 (the middle panel). The bias shrank as the actor learned to reach:
-# +4.66 after 4,000 steps, +3.01 after 6,000, +0.67 after 8,000, then within ±0.02 from 10,000
-# steps on, except +1.39 after 12,000, a check whose episodes collected less (−1.96 in the mean)
-# while the critic still predicted −0.56. The run's own logged `mean_q` stayed between −0.89 and
+# +4.66 after 4,000 steps, +0.67 after 8,000, then within ±0.02 from 10,000 steps on but for one
+# check (+1.39 after 12,000). The run's own logged `mean_q` stayed between −0.89 and
 # −0.70 all run, the first epochs included: it reads the critic on its training minibatches,
 # where HER has relabelled four goals in five, and could not have shown this gap. Only the
 # comparison with the returns of the real goals does. One seed, one task: rerun with others
@@ -342,8 +341,8 @@ for at, share in filter_shares:
 
 # %% [markdown]
 # In our run `dh2_bc` solved FetchReach by its first test (1.00 after 2,000 steps), and the
-# Q-filter share stayed low all along: 0.14 after the first epoch, 0.03–0.06 after the next
-# three, 0.13 after the fifth, with a logged `bc_loss` below 0.007. So the critic rated the
+# Q-filter share stayed low: 0.14 after the first epoch, 0.03–0.06 after the next three, 0.13
+# after the fifth, with a logged `bc_loss` below 0.007. So the critic rated the
 # actor's action above the demonstrator's on most demonstration states, and cloning pulled on
 # few rows. That is what the actor is trained for: it climbs the critic, so where the climb has
 # worked, $\mu(s, g)$ sits near a peak of the critic over actions, where most other actions, the
@@ -360,13 +359,12 @@ for at, share in filter_shares:
 # of the run instead (0.77 held-out against 0.91, three seeds): there the filter is what lets the
 # critic take the policy past what cloning alone can copy.
 #
-# A falling weight gets most of both. With the filter off and the cloning weight halved every 5,000 updates
-# (`--set q_filter=false --set bc_weight_half_life=5000`; the epoch's row then logs the weight as
-# `bc_weight`), every demonstration is cloned while the critic is young, and the critic takes over
-# as the weight falls: 0.97 held-out on FetchPush and 0.99 on PickAndPlace over three seeds, the highest
-# of the three settings on both (on PickAndPlace within seed noise of the filter off at λ = 100), though
-# PickAndPlace still dipped to 0.45–0.70, and on FetchSlide it was level with the filter (0.32
-# held-out with either; `docs/results.md`, a falling cloning weight).
+# A falling weight gets most of both. With the filter off and the cloning weight halved every
+# 5,000 updates (`--set q_filter=false --set bc_weight_half_life=5000`), every demonstration is
+# cloned while the critic is young, and the critic takes over as the weight falls: 0.97 held-out on
+# FetchPush and 0.99 on PickAndPlace (three seeds), the highest of the three settings on both (on
+# PickAndPlace within seed noise of the filter off), though PickAndPlace still dipped to 0.45–0.70;
+# on FetchSlide it was level with the filter (0.32 with either; `docs/results.md`).
 #
 # ## The normalisers
 #
