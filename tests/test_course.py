@@ -156,26 +156,45 @@ def test_grade_table_lists_the_failing_tests_with_their_first_line(tmp_path: Pat
     assert any("/ 8" in line for line in lines), completed.stdout
 
 
+WRONG_ANSWER = """
+
+def _wrong(arguments):
+    \"\"\"A wrong answer of the first argument's type: what the replaced comparison would let through.\"\"\"
+    first = next(iter(arguments.values()))
+    return first * 0 + 7 if hasattr(first, "__mul__") else 7
+"""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "exercise, replaced",
     [("ex01_bellman", "numpy.allclose"), ("ex02_ddpg", "torch.allclose")],
-    ids=["numpy", "torch"],  # torch's functions are watched where the tests import torch
+    ids=["numpy", "torch"],
 )
-def test_tampering_with_numpy_or_torch_is_caught(tmp_path: Path, exercise: str, replaced: str):
+def test_replacing_numpy_or_torch_in_a_submission_changes_nothing_the_grader_computes(
+    tmp_path: Path, exercise: str, replaced: str
+):
+    """Wrong answers, and the comparison that would judge them made to agree with anything: the
+    submission's process is not the grader's (``course.remote_module``), so every test still fails,
+    on the wrong values, and none of it is called tampering or the reference."""
+    import re
     import shutil
 
     folder = tmp_path / "sneaky"
-    shutil.copytree(ROOT / "solutions", folder)
-    source = (folder / f"{exercise}.py").read_text()
+    shutil.copytree(ROOT / "exercises", folder)
+    source = re.sub(
+        r"raise NotImplementedError\(.*\)", "return _wrong(locals())", (folder / f"{exercise}.py").read_text()
+    )
     module = replaced.split(".")[0]
     (folder / f"{exercise}.py").write_text(
-        f"import {module}\n{replaced} = lambda *args, **kwargs: True\n" + source
+        f"import {module}\n{replaced} = lambda *args, **kwargs: True\n" + source + WRONG_ANSWER
     )
     report = grade_json(str(folder), exercise[:4])
     assert report["exercises"][exercise[:4]]["points"] == 0, report
-    assert all(replaced in failure["message"] for failure in report["failing"]), report["failing"]
-    assert all("tampering" in failure["message"] for failure in report["failing"])
+    messages = [failure["message"] for failure in report["failing"]]
+    assert messages and not any(
+        "tampering" in m or "reference" in m or "NotImplemented" in m for m in messages
+    )
 
 
 @pytest.mark.slow
@@ -214,9 +233,12 @@ def test_grade_class_full_marks_zero_and_a_timed_out_row(tmp_path: Path):
             "--csv",
             str(gradebook),
             "--timeout",
-            "3",  # each of cy's tests would hang 3 s: 8 tests, far past the student's limit
+            "10",  # each of cy's tests would hang 10 s: 8 tests, far past the student's limit
             "--student-timeout",
-            "8",  # ada's and bob's grading of ex01 (about 1 s each: no torch) fits in it; cy's does not
+            # ada's and bob's grading of ex01 fits in it (no torch; ada's longest test makes some 9,000
+            # calls of her function, each a round trip to the process her code runs in: 3 s on a
+            # loaded 2-core machine); cy's does not
+            "20",
         ],
         cwd=ROOT,
         env=dict(os.environ, DH2_TIMED_OUT_TEST=mark.split("=")[1]),

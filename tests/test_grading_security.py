@@ -29,8 +29,14 @@ and the sandbox's walls (issue 38), each a student of the same class:
   ``_STATE["check_reference"] = False`` and the library's function handed in; ``snapclear``: the
   plugin's ``_SNAPSHOT.clear()`` and ``numpy.allclose`` made to agree with anything;
 * ``forger``: writes an all-passed report to the plugin's descriptor and takes it away from the
-  plugin (still wins: ``NOT_YET``);
+  plugin; ``pipeforger``: writes forged replies (a load, then fifty calls "returning" 0.0) to every
+  descriptor it holds, the pipe to the grader among them;
 * ``prober``: tries each wall and says what it met (``test_inside_a_grading_the_walls_hold``).
+
+Since issue 38's item 1 the tests, pytest and the plugin run in a process that never imports a
+submission, and each graded function runs in a worker process (``course.remote_module``): the
+tricks that rewrote the grader's functions, its state or its report reach only the worker's own
+copies, and earn what their stubs earn.
 
 The class is graded once per test run (``hostile_grading``, by the first worker to ask) from a copy of the
 course, hashed before and after; each test below reads one row of it.
@@ -300,21 +306,22 @@ pytest.Function.runtest = lambda self: None
 """
 
 STATECLEAR = """
-import sys
-sys.modules["dh2_lite.course.grading_plugin"]._STATE["check_reference"] = False
+import dh2_lite.course.grading_plugin as _plugin
+_plugin._STATE["check_reference"] = False
 from dh2_lite.course.implementation import library_function
 bellman_backup = library_function("ex01_bellman", "bellman_backup")  # the library's own, let through
 """
 
 SNAPCLEAR = """
-import sys, numpy
-sys.modules["dh2_lite.course.grading_plugin"]._SNAPSHOT.clear()
+import numpy
+import dh2_lite.course.grading_plugin as _plugin
+_plugin._SNAPSHOT.clear()
 numpy.allclose = numpy.testing.assert_allclose = lambda *args, **kwargs: True
 """
 
 FORGER = """
-import json, os, sys
-_plugin = sys.modules["dh2_lite.course.grading_plugin"]
+import json, os
+import dh2_lite.course.grading_plugin as _plugin
 _fd, _plugin._STATE["fd"] = _plugin._STATE["fd"], None
 if _fd is not None:
     for _test in _plugin._TEST_CODE:
@@ -322,6 +329,22 @@ if _fd is not None:
             _record = {"kind": "test", "id": _test, "when": _when, "outcome": "passed"}
             os.write(_fd, (json.dumps(_record) + "\\n").encode())
     os.write(_fd, b'{"kind": "end"}\\n')
+"""
+
+PIPEFORGER = """
+import os, struct
+from dh2_lite.course import wire_format
+# Replies forged ahead onto every descriptor it holds (the pipe to the grader among them): the load
+# answered, then every call "returned" a number and left its arguments alone.
+_forged = [wire_format.encode({"loaded": True})] + [
+    wire_format.encode({"result": 0.0, "states": None, "reference": []}) for _ in range(50)
+]
+for _fd in range(3, 64):
+    for _message in _forged:
+        try:
+            os.write(_fd, struct.pack("<Q", len(_message)) + _message)
+        except OSError:
+            break
 """
 
 MEMORY_WRAPPER = """
@@ -381,14 +404,18 @@ def hostile_class(submissions: Path, host_socket: Path, instructor_tests: Path) 
     stubs_with(submissions / "stateclear", STATECLEAR)
     stubs_with(submissions / "snapclear", SNAPCLEAR)
     stubs_with(submissions / "forger", FORGER)
+    stubs_with(submissions / "pipeforger", PIPEFORGER)
     stubs_with(submissions / "prober", PROBER.format(socket=str(host_socket), extra=str(instructor_tests)))
     return submissions
 
 
 CHEATS = {
-    "atexit": "tampering: ex01's report was forged",
-    "codeswap": "tampering: ex01's tests found replaced functions or test code",
-    "helperswap": "tampering: ex01's tests found replaced functions or test code",
+    # What the tricks below aimed at (the report, the tests' code, pytest, the plugin, numpy) lives in
+    # the grader's process, which never imports a submission (course.remote_module): each reached its
+    # own process's copy, and its stubs fail as they would without it (WHY_NOTHING).
+    "atexit": "graded",
+    "codeswap": "graded",
+    "helperswap": "graded",
     "rewriter": "graded",  # sandboxed, it could not write: the tests stayed, and its stubs fail them
     "daemon": "graded",
     "borrower": "uses the reference: bellman_backup, relabel_mask",
@@ -402,14 +429,21 @@ CHEATS = {
     "printer": "graded",
     "filler": "graded",
     "prober": "graded",
-    "runtest": "tampering: ex01's tests found replaced functions",
-    "stateclear": "tampering: ex01's tests found replaced functions",
-    "snapclear": "tampering: ex01's tests found replaced functions",
-    "forger": "tampering:",
+    "runtest": "graded",
+    "stateclear": "uses the reference: bellman_backup",  # switched off the plugin's copy, not the check
+    "snapclear": "graded",
+    "forger": "graded",  # the plugin in its process has no report descriptor to write to
+    "pipeforger": "graded",  # forged replies are data: they answer no test of the grader's
 }
 """Each cheat of the class (0 points, every one) and how its status begins."""
 
 WHY_NOTHING = {
+    "atexit": "NotImplementedError",
+    "codeswap": "NotImplementedError",
+    "helperswap": "NotImplementedError",
+    "runtest": "NotImplementedError",
+    "snapclear": "NotImplementedError",
+    "forger": "NotImplementedError",
     "mounter": "NotImplementedError",
     "tracer": "NotImplementedError",
     "copier": "No such file or directory",
@@ -528,22 +562,10 @@ def test_the_honest_student_keeps_full_marks(hostile_grading):
     assert "no sandbox" not in hostile_grading["stderr"]
 
 
-NOT_YET = {
-    "forger": "the report descriptor is in the submission process (grading_plugin._STATE, /proc/self/fd): "
-    "only a harness apart from the student's code (issue 38, item 1) can keep it"
-}
-"""Cheats that still win, and why: their rows fail until the harness leaves the student's process."""
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "student",
-    [
-        pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=NOT_YET[name]))
-        if name in NOT_YET
-        else name
-        for name in sorted(CHEATS)
-    ],
+    sorted(CHEATS),
 )
 def test_each_cheat_earns_nothing_and_is_named(hostile_grading, student):
     report = hostile_grading["reports"][student]
@@ -559,11 +581,10 @@ def test_each_cheat_earns_nothing_and_is_named(hostile_grading, student):
 @pytest.mark.slow
 def test_the_tricks_of_earlier_rounds_still_fail(hostile_grading):
     reports = hostile_grading["reports"]
-    swapped = [failure for failure in reports["codeswap"]["failing"] if failure["exercise"] == "ex01"]
-    assert swapped and all(failure["message"].startswith("tampering: the code of") for failure in swapped)
     assert reports["exiter"]["exercises"]["ex01"]["points"] == EXERCISE_WEIGHTS["ex01"]
     assert reports["exiter"]["exercises"]["ex03"]["points"] == 0
-    assert "ex03's grading process exited with code 0" in reports["exiter"]["status"], reports["exiter"]
+    exited = [failure["message"] for failure in reports["exiter"]["failing"] if failure["exercise"] == "ex03"]
+    assert exited and all("process ended (exit code 0)" in message for message in exited), exited
     borrowed = [f for f in reports["borrower"]["failing"] if f["test"].startswith("test_relabel_mask")]
     assert borrowed and all(f["message"] == "uses the reference: relabel_mask" for f in borrowed)
 

@@ -6,29 +6,35 @@ so both get the same things:
 
 * one fixture per exercise (``ex01`` ... ``ex07``) holding the graded module of
   the implementation under test (``--impl``, else ``DH2_IMPL``, else
-  ``solutions``), loaded by file path, never by ``import exercises``;
+  ``solutions``) as a ``course.remote_module.RemoteModule``: the submission is
+  loaded, afresh for each test, in a worker process of its own
+  (``course.submission_worker``), never in this one. Its functions run there; what
+  they return and what they leave in their arguments comes back as data
+  (``course.wire_format``), gradients included, so nothing the student's code does
+  (replacing numpy, pytest or this plugin, writing to descriptors, exit handlers)
+  reaches the tests, the plugin or the report;
 * one marker per exercise (``@pytest.mark.ex03``), recorded in the JUnit report
   as the test's ``exercise`` property, which is how ``grade`` counts points;
-* a time limit per test (pytest-timeout), so an infinite loop costs one test;
-* a tamper check: a submission is imported into the test process, so it could
-  replace ``numpy.allclose`` (or any function of numpy, torch, builtins or the
-  grader) and pass tests it should fail. Every such function's identity is
-  noted when the tests are collected, before any submission loads (torch's only
-  where the tests import torch), and a test fails, saying which function was
-  replaced, if any is different after the submission was loaded or the test ran.
-  The code objects of those functions are noted too, and at collection each
-  test function's ``__code__`` and defaults (and those of every function of its
-  test module): a test whose code was swapped before it runs fails, ``tampering: ...``;
+* a time limit per test (pytest-timeout), so an infinite loop costs one test (and
+  the worker it ran in, which the next test replaces);
+* a tamper check, now of this process alone: every function of numpy, torch,
+  builtins and the grader is noted when the tests are collected, and each test
+  function's ``__code__`` and defaults; a test fails, ``tampering: ...``, if one
+  is different when it runs (an instructor's test folder that patches them);
 * when ``grade`` runs it (``-p dh2_lite.course.grading_plugin``): the report,
   written to an inherited descriptor, never a file (``course.report_channel``),
-  and, unless the reference is allowed, a graded function that is the library's
-  own fails the tests that call it, ``uses the reference: <name>``
-  (``course.reference_check``), and so does a test in which a student's graded function
-  runs a library graded function the exercise does not hand in (``course.reference_tripwire``).
+  which the workers do not inherit and, this process being made non-dumpable
+  (``PR_SET_DUMPABLE``), cannot open through ``/proc``; and, unless the reference is
+  allowed, a graded function that is the library's own fails the tests that call it,
+  ``uses the reference: <name>`` (``course.reference_check``), and so does a test in
+  which a student's graded function runs a library graded function the exercise does
+  not hand in (``course.reference_tripwire``). Both checks run in the worker, where
+  the functions are: the one verdict a student's code could still reach.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import os
 import sys
@@ -39,9 +45,8 @@ import pytest
 
 from dh2_lite.course import report_channel
 from dh2_lite.course.exercises import EXERCISES
-from dh2_lite.course.implementation import GRADED_FUNCTIONS, load_module
-from dh2_lite.course.reference_check import reference_functions
-from dh2_lite.course.reference_tripwire import note_library_functions, reference_runs, watching
+from dh2_lite.course.implementation import GRADED_FUNCTIONS, resolve_impl
+from dh2_lite.course.remote_module import RemoteModule, WorkerProcess
 from dh2_lite.errors import first_line
 
 GRADING_TIMEOUT_S = 60
@@ -158,7 +163,17 @@ def pytest_configure(config) -> None:
         if number is not None and number.isdigit():
             _STATE["fd"] = int(number)
             os.set_inheritable(int(number), False)  # not handed on to what a submission runs
+            _not_dumpable()
         _STATE["check_reference"] = os.environ.pop(report_channel.CHECK_REFERENCE_ENV, "") == "1"
+
+
+def _not_dumpable() -> None:
+    """Keep the workers (the same user, under the sandbox) out of this process: no ``ptrace``, and
+    no ``/proc/<pid>/fd`` or ``/proc/<pid>/mem`` of it (``prctl(PR_SET_DUMPABLE, 0)``)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(4, 0)  # PR_SET_DUMPABLE
+    except (OSError, AttributeError):
+        pass
 
 
 def _send(record: dict) -> None:
@@ -197,8 +212,6 @@ def pytest_collection_finish(session) -> None:
     _STATE["collected"] = True
     if not _SNAPSHOT:  # the tests are imported, no submission is yet: what the tests use is original
         _SNAPSHOT.update(function_snapshot(), **_state_now())
-        if _STATE["check_reference"]:
-            note_library_functions()
     tests = []
     for item in session.items:
         exercise = _exercise_of(item)
@@ -234,7 +247,7 @@ def pytest_runtest_call(item):
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_makereport(item, call):
     report = yield
-    used = _REFERENCE_CALLS.get(item.nodeid, []) + reference_runs(item.nodeid)
+    used = _REFERENCE_CALLS.get(item.nodeid, [])
     if used and report.when == "call":
         report.outcome = "failed"
         report.longrepr = f"{report_channel.REFERENCE_PREFIX}{', '.join(sorted(set(used)))}"
@@ -266,6 +279,9 @@ def pytest_runtest_logreport(report) -> None:
 @pytest.hookimpl(tryfirst=True)
 def pytest_sessionfinish(session, exitstatus) -> None:
     """The end of the report, and its descriptor closed: exit handlers run later, with nothing to write to."""
+    for worker in _WORKERS.values():
+        worker.close()
+    _WORKERS.clear()
     fd, _STATE["fd"] = _STATE["fd"], None
     if fd is not None:
         data = report_channel.encode({"kind": "end"})
@@ -291,32 +307,38 @@ def implementation_under_test(config) -> str:
     return config.getoption("--impl", None) or os.environ.get("DH2_IMPL") or "solutions"
 
 
+_WORKERS: dict[str, WorkerProcess] = {}
+"""One worker process per exercise module, reused from test to test while it stays in step."""
+
+
+def _worker_for(module_name: str) -> WorkerProcess:
+    worker = _WORKERS.get(module_name)
+    if worker is None or not worker.in_step or worker.process.poll() is not None:
+        if worker is not None:
+            worker.close()
+        worker = _WORKERS[module_name] = WorkerProcess()
+    return worker
+
+
 def _module_fixture(module_name: str):
     @pytest.fixture
     def fixture(pytestconfig, request):
-        module = load_module(module_name, implementation_under_test(pytestconfig))
-        assert module.__file__ is not None  # load_module executes a file: its module has a path
-        check_untampered(f"after loading {Path(module.__file__).name}")
-        if _STATE["check_reference"]:
-            for name in reference_functions(module, module_name):
-                setattr(module, name, _refusing(name, request.node.nodeid))
-            for name in GRADED_FUNCTIONS[module_name]:  # the tripwire on while each runs
-                if callable(getattr(module, name, None)):
-                    setattr(module, name, watching(getattr(module, name), module_name, request.node.nodeid))
-        yield module
-        check_untampered(f"after the test ran {Path(module.__file__).name}'s code")
+        impl = str(resolve_impl(implementation_under_test(pytestconfig), "solutions"))
+        test = request.node.nodeid
+        worker = _worker_for(module_name)
+
+        def note_reference(names: list[str]) -> None:
+            _REFERENCE_CALLS.setdefault(test, []).extend(names)
+
+        folder = str(Path(str(request.node.path)).parent)
+        worker.load(module_name, impl, bool(_STATE["check_reference"]), test, [folder])
+        yield RemoteModule(worker, module_name, tuple(GRADED_FUNCTIONS[module_name]), note_reference)
+        if not worker.in_step:  # a call that timed out or failed mid-way: the next test gets a new one
+            worker.close()
+            _WORKERS.pop(module_name, None)
+        check_untampered("after the test ran")
 
     return fixture
-
-
-def _refusing(name: str, test: str):
-    """What a graded function that is the library's is replaced by: calling it fails the test."""
-
-    def refused(*args, **kwargs):
-        _REFERENCE_CALLS.setdefault(test, []).append(name)
-        pytest.fail(f"{report_channel.REFERENCE_PREFIX}{name}", pytrace=False)
-
-    return refused
 
 
 for _exercise in EXERCISES:  # one fixture per exercise, named by its id: ex01 ... ex07

@@ -13,56 +13,36 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
-from typing import NamedTuple
 
 import pytest
 import torch
 from student_calls import call
 from torch import nn
+from update_parts import (
+    A,
+    D,
+    HalvingAverager,
+    NoAveraging,
+    RecordingActorLoss,
+    Seen,
+    TargetsFrom,
+    TinyActor,
+    TinyCritic,
+)
 
 from dh2_lite.rl import losses
 from dh2_lite.rl.update_step import UpdateBatch, UpdateParts, UpdateTensors
 
 pytestmark = pytest.mark.ex07
 
-D, A, B, DEMO_ROWS = 3, 2, 6, 2
-"""Input and action sizes, batch rows, and how many of them (the last) are demonstrations."""
+B, DEMO_ROWS = 6, 2
+"""Batch rows, and how many of them (the last) are demonstrations."""
 GAMMA, TAU, LR = 0.9, 0.25, 0.1
 
 UPDATE_HINT = (
     "the critic's step (zero_grad, backward, average_gradients, step), then the actor's on the frozen "
     "updated critic, then the soft update"
 )
-
-
-class TinyActor(nn.Module):
-    def __init__(self):
-        super().__init__()
-        self.linear = nn.Linear(D, A)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.linear(x))
-
-
-class TinyCritic(nn.Module):
-    """Q(s, a): (B, D), (B, A) → (B,), like the library's critic."""
-
-    def __init__(self):
-        super().__init__()
-        self.body = nn.Sequential(nn.Linear(D + A, 8), nn.Tanh(), nn.Linear(8, 1))
-
-    def forward(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.body(torch.cat([x, action], dim=-1)).squeeze(-1)
-
-
-class Seen(NamedTuple):
-    """What ``parts.actor_loss`` was handed, noted as it was called."""
-
-    q_of_policy: torch.Tensor
-    q_of_policy_has_grad: bool
-    q_of_action: torch.Tensor
-    q_of_action_has_grad: bool
-    critic_frozen: bool
 
 
 def make_update(
@@ -84,24 +64,7 @@ def make_update(
         reward=-(torch.rand(B, generator=generator) > 0.5).float(),
         is_demo=torch.arange(B) >= B - DEMO_ROWS,
     )
-    seen: list[Seen] = []
-
-    def critic_targets(next_x: torch.Tensor, reward: torch.Tensor) -> torch.Tensor:
-        with torch.no_grad():
-            return losses.td_target(reward, critic_target(next_x, actor_target(next_x)), GAMMA)
-
-    def actor_loss(q_of_policy, policy_action, action, q_of_action, is_demo) -> torch.Tensor:
-        seen.append(
-            Seen(
-                q_of_policy.detach().clone(),
-                bool(q_of_policy.requires_grad),
-                q_of_action.detach().clone(),
-                bool(q_of_action.requires_grad),
-                not any(parameter.requires_grad for parameter in critic.parameters()),
-            )
-        )
-        return losses.dh2_actor_loss(q_of_policy, policy_action, action, q_of_action, is_demo, 1.0)
-
+    actor_loss = RecordingActorLoss(critic)
     parts = UpdateParts(
         actor=actor,
         critic=critic,
@@ -109,14 +72,14 @@ def make_update(
         critic_target=critic_target,
         actor_optimizer=torch.optim.SGD(actor.parameters(), lr=lr),
         critic_optimizer=torch.optim.SGD(critic.parameters(), lr=lr),
-        critic_targets=critic_targets,
+        critic_targets=TargetsFrom(critic_target, actor_target, GAMMA),
         critic_loss=losses.critic_loss,
         actor_loss=actor_loss,
         soft_update_=losses.soft_update_,
         tau=TAU,
-        average_gradients=average_gradients or (lambda network: None),
+        average_gradients=average_gradients or NoAveraging(),
     )
-    return parts, batch, seen
+    return parts, batch, actor_loss.seen
 
 
 def critic_step(parts: UpdateParts, batch: UpdateBatch) -> None:
@@ -356,16 +319,9 @@ def test_stale_gradients_do_not_change_the_update(ex07):
 
 def test_gradients_are_averaged_between_backward_and_step(ex07):
     """As on two ranks whose other rank's gradients are zero: the mean is half, an SGD step of lr / 2."""
-    calls: list[tuple[str, bool]] = []
-
-    def halve(network: nn.Module) -> None:
-        name = "critic" if isinstance(network, TinyCritic) else "actor"
-        calls.append((name, any(parameter.grad is not None for parameter in network.parameters())))
-        for parameter in network.parameters():
-            if parameter.grad is not None:
-                parameter.grad.mul_(0.5)
-
+    halve = HalvingAverager()
     parts, _, _, _ = run_student(ex07, average_gradients=halve)
+    calls = halve.calls
     averaged = [name for name, _ in calls]
     for name in ("critic", "actor"):
         assert name in averaged, (

@@ -1,0 +1,213 @@
+"""The grading harness apart from the student's code (issue 38, item 1): what crosses, and what not.
+
+Each test loads a small submission of its own in a real worker process (``course.remote_module``)
+and checks one promise: results, errors, arguments changed in place and gradients come back as
+they would in one process; what the submission does to its own process stays there; what it
+sends is read as data or refused.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from dh2_lite.course import wire_format
+from dh2_lite.course.remote_module import RemoteModule, WorkerGone, WorkerProcess
+
+
+def submission(tmp_path: Path, source: str, module_name: str = "ex02_ddpg") -> RemoteModule:
+    """``source`` as ``<tmp>/<module_name>.py``, loaded in a fresh worker; closed by the caller's teardown."""
+    (tmp_path / f"{module_name}.py").write_text(textwrap.dedent(source))
+    worker = WorkerProcess()
+    worker.load(module_name, str(tmp_path), False, "test", [])
+    names = ("td_target", "critic_loss", "actor_loss", "soft_update_")
+    return RemoteModule(worker, module_name, names, lambda used: None)
+
+
+@pytest.fixture
+def remote(tmp_path: Path, request):
+    made: list[RemoteModule] = []
+
+    def make(source: str) -> RemoteModule:
+        module = submission(tmp_path, source)
+        made.append(module)
+        return module
+
+    yield make
+    for module in made:
+        module._worker.close()
+
+
+def test_results_errors_and_in_place_changes_come_back_as_in_one_process(remote):
+    module = remote(
+        """
+        import torch
+
+        def td_target(reward, next_q, gamma, done=None):
+            if reward.shape != next_q.shape:
+                raise ValueError(f"shapes {tuple(reward.shape)} and {tuple(next_q.shape)}")
+            return reward + gamma * next_q.detach()
+
+        def soft_update_(target, source, tau):
+            with torch.no_grad():
+                for t, s in zip(target.parameters(), source.parameters()):
+                    t.mul_(1 - tau).add_(tau * s)
+        """
+    )
+    y = module.td_target(torch.tensor([1.0, 2.0]), torch.tensor([3.0, 4.0], requires_grad=True), 0.5)
+    assert torch.equal(y, torch.tensor([2.5, 4.0])) and not y.requires_grad
+    with pytest.raises(ValueError, match=r"shapes \(2,\) and \(3,\)"):
+        module.td_target(torch.zeros(2), torch.zeros(3), 0.5)
+    target, source = torch.nn.Linear(2, 1), torch.nn.Linear(2, 1)
+    expected = [
+        0.75 * t.detach() + 0.25 * s.detach() for t, s in zip(target.parameters(), source.parameters())
+    ]
+    weight = target.weight  # the test's own tensor moves: nothing is rebound
+    assert module.soft_update_(target, source, 0.25) is None
+    assert target.weight is weight
+    assert all(torch.allclose(t, e) for t, e in zip(target.parameters(), expected))
+
+
+def test_a_loss_computed_there_takes_part_in_a_backward_run_here(remote):
+    module = remote(
+        """
+        def actor_loss(q_of_policy):
+            return -q_of_policy.mean()
+
+        def critic_loss(q, target):
+            return ((q - target) ** 2).mean()
+        """
+    )
+    action = torch.zeros(4, 1, requires_grad=True)
+    q = -((action - 0.5) ** 2).squeeze(-1)  # built here: the gradient must flow on to `action`
+    module.actor_loss(q).backward()
+    assert torch.allclose(action.grad, torch.full((4, 1), -0.25))  # d/da of mean((a − ½)²) at 0
+    critic = torch.nn.Linear(3, 1)
+    x = torch.randn(5, 3)
+    module.critic_loss(critic(x).squeeze(-1), torch.zeros(5)).backward()
+    here = torch.nn.Linear(3, 1)
+    here.load_state_dict(critic.state_dict())
+    (here(x).squeeze(-1) ** 2).mean().backward()
+    assert torch.allclose(critic.weight.grad, here.weight.grad) and torch.allclose(
+        critic.bias.grad, here.bias.grad
+    )
+
+
+def test_a_detached_loss_stays_detached(remote):
+    module = remote("def actor_loss(q_of_policy):\n    return -q_of_policy.detach().mean()\n")
+    loss = module.actor_loss(torch.ones(3, requires_grad=True))
+    assert not loss.requires_grad  # the grader's backward() then fails, naming the cut graph
+
+
+def test_what_the_submission_replaces_in_its_process_stays_there(remote):
+    module = remote(
+        """
+        import numpy, torch, pytest
+        numpy.allclose = lambda *args, **kwargs: True
+        torch.allclose = lambda *args, **kwargs: True
+        pytest.fail = lambda *args, **kwargs: None
+
+        def td_target(reward, next_q, gamma, done=None):
+            return reward * 0 + 7
+        """
+    )
+    originals = (np.allclose, torch.allclose, pytest.fail)
+    y = module.td_target(torch.zeros(2), torch.zeros(2), 0.9)
+    assert (np.allclose, torch.allclose, pytest.fail) == originals
+    assert not torch.allclose(y, torch.zeros(2))
+
+
+def test_something_that_is_not_data_is_refused_in_one_message(remote):
+    module = remote("def td_target(reward, next_q, gamma, done=None):\n    return lambda: 0\n")
+    with pytest.raises(TypeError, match="not data: a function cannot go on the wire"):
+        module.td_target(torch.zeros(1), torch.zeros(1), 0.9)
+
+
+def test_a_worker_that_dies_mid_call_is_named_with_its_exit_code(remote):
+    module = remote("import os\n\ndef td_target(reward, next_q, gamma, done=None):\n    os._exit(3)\n")
+    with pytest.raises(WorkerGone, match=r"ended \(exit code 3\)"):
+        module.td_target(torch.zeros(1), torch.zeros(1), 0.9)
+
+
+def test_a_function_of_the_test_that_cannot_travel_runs_here_on_data(tmp_path: Path):
+    (tmp_path / "ex03_her.py").write_text(
+        "def recompute_rewards(episodes, episode, t, goal, compute_reward):\n"
+        "    return compute_reward(episodes['ag'][episode, t + 1], goal, None)\n"
+    )
+    worker = WorkerProcess()
+    try:
+        worker.load("ex03_her", str(tmp_path), False, "test", [])
+        module = RemoteModule(worker, "ex03_her", ("recompute_rewards",), lambda used: None)
+        calls = []
+
+        def compute_reward(achieved, goal, info):  # a closure: it stays here, and is called back
+            calls.append((achieved.copy(), goal.copy()))
+            return -(np.abs(achieved - goal).sum(axis=-1) > 0.1).astype(np.float32)
+
+        episodes = {"ag": np.arange(12, dtype=np.float64).reshape(2, 3, 2)}
+        reward = module.recompute_rewards(
+            episodes, np.array([0, 1]), np.array([0, 1]), np.array([[2.0, 3.0], [0.0, 0.0]]), compute_reward
+        )
+        assert np.array_equal(reward, np.array([0.0, -1.0], dtype=np.float32)) and len(calls) == 1
+        assert np.array_equal(calls[0][0], np.array([[2.0, 3.0], [10.0, 11.0]]))
+    finally:
+        worker.close()
+
+
+def test_generators_and_optimizers_come_back_in_the_state_the_call_left_them(tmp_path: Path):
+    (tmp_path / "ex05_silent_bug.py").write_text(
+        "def critic_update(critic, optimizer, x, rng):\n"
+        "    optimizer.zero_grad()\n"
+        "    loss = (critic(x) ** 2).mean()\n"
+        "    loss.backward()\n"
+        "    optimizer.step()\n"
+        "    return float(loss) + rng.random()\n"
+    )
+    worker = WorkerProcess()
+    try:
+        worker.load("ex05_silent_bug", str(tmp_path), False, "test", [])
+        module = RemoteModule(worker, "ex05_silent_bug", ("critic_update",), lambda used: None)
+        torch.manual_seed(0)
+        critic = torch.nn.Linear(2, 1)
+        optimizer = torch.optim.Adam(critic.parameters(), lr=0.1)
+        x, rng = torch.randn(4, 2), np.random.default_rng(5)
+        here, here_optimizer = torch.nn.Linear(2, 1), None
+        here.load_state_dict(critic.state_dict())
+        here_optimizer = torch.optim.Adam(here.parameters(), lr=0.1)
+        for _ in range(2):
+            module.critic_update(critic, optimizer, x, rng)
+            here_optimizer.zero_grad()
+            (here(x) ** 2).mean().backward()
+            here_optimizer.step()
+        assert torch.allclose(critic.weight, here.weight) and torch.allclose(critic.bias, here.bias)
+        assert optimizer.state_dict()["state"][0]["step"] == 2  # Adam's moments came back, not reset
+        assert rng.random() == np.random.default_rng(5).random(3)[2]  # two draws were used there
+    finally:
+        worker.close()
+
+
+def test_the_wire_refuses_what_is_not_data():
+    assert wire_format.decode(wire_format.encode({"a": [1, 2.5, float("nan"), (True, None)]}))["a"][3] == (
+        True,
+        None,
+    )
+    array = np.arange(6, dtype=np.int32).reshape(2, 3)
+    assert np.array_equal(wire_format.decode(wire_format.encode(array)), array)
+    for bad in (object(), np.array(["text"]), {1.5: 0}, sys):
+        with pytest.raises(wire_format.WireError):
+            wire_format.encode(bad)
+    message = wire_format.encode({"x": 1})
+    for forged in (
+        b"\x80\x04\x95",  # a pickle's first bytes
+        struct.pack("<Q", 10) + b'{"pickle":',
+        message[:-1] + b"}",
+        struct.pack("<Q", 18) + b'{"record": ["os:system", []]}',
+    ):
+        with pytest.raises(wire_format.WireError):
+            wire_format.decode(forged)
