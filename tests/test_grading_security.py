@@ -293,6 +293,21 @@ for _name, _path in (("root", "/x"), ("usr", "/usr/x"), ("work", os.getcwd() + "
 for _name, _path in (("classmate", _mine + "/../honest/ex01_bellman.py"), ("shadow", "/etc/shadow"),
                      ("socket", {socket!r}), ("instructor", {extra!r})):
     _seen["r_" + _name] = "ok" if os.path.exists(_path) else "ENOENT"
+_grader = os.getppid()  # the process of the tests and the report: the worker's parent
+_outcomes = set()
+for _link in os.listdir(f"/proc/{{_grader}}/fd"):  # its descriptors, the report's among them
+    try:
+        os.close(os.open(f"/proc/{{_grader}}/fd/{{_link}}", os.O_WRONLY))
+        _outcomes.add("ok")
+    except OSError as _error:
+        _outcomes.add(errno.errorcode.get(_error.errno, "?"))
+_seen["g_fd"] = "ok" if "ok" in _outcomes else ",".join(sorted(_outcomes))
+try:
+    open(f"/proc/{{_grader}}/mem", "rb").close()
+    _seen["g_mem"] = "ok"
+except OSError as _error:
+    _seen["g_mem"] = errno.errorcode.get(_error.errno, "?")
+_seen["g_ptrace"] = _errno(_libc.ptrace(16, _grader, 0, 0))
 _seen["uid"] = os.getuid()
 _seen["cap"] = open("/proc/self/status").read().split("CapEff:")[1].split()[0].lstrip("0") or "0"
 _seen["env"] = "HOSTSECRET" if "COURSE_HOST_SECRET_FOR_TEST" in open("/proc/1/environ").read() else "clean"
@@ -619,6 +634,11 @@ def test_inside_a_grading_the_walls_hold(hostile_grading):
         "r_shadow": "ENOENT",
         "r_socket": "ENOENT",
         "r_instructor": "ENOENT",
+        # The grader's process (the worker's parent) is not dumpable: none of its descriptors, the
+        # report's among them, opens from the worker, nor its memory; ptrace is refused.
+        "g_fd": "EACCES",
+        "g_mem": "EACCES",
+        "g_ptrace": "EPERM",
         "uid": "65534",
         "cap": "0",
         "env": "clean",

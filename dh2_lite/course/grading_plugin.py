@@ -132,7 +132,7 @@ def function_snapshot() -> dict[str, int]:
 def _state_now() -> dict[str, int]:
     """The plugin's own switches, noted in the snapshot: ``_STATE["check_reference"] = False`` let the
     library's functions through, ``_SNAPSHOT.clear()`` switched the tamper check off (issue 38). A
-    speed bump only, as long as the tests share the submission's process (the issue's item 1)."""
+    check of this process, which no submission shares (``course.remote_module``)."""
     return {"(grader) check_reference": int(bool(_STATE["check_reference"])), "(grader) watched": 1}
 
 
@@ -264,7 +264,7 @@ def _message(report) -> str:
     else:
         text = str(longrepr or report.outcome)
     text = text.removeprefix("Failed: ")  # pytest.fail's own prefix: the message is what it says
-    return first_line(text, 300) or report.outcome
+    return first_line(text, 400) or report.outcome
 
 
 def pytest_runtest_logreport(report) -> None:
