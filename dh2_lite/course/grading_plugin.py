@@ -210,6 +210,7 @@ def pytest_collection_finish(session) -> None:
     if _STATE["collected"]:  # registered twice under ``grade`` (conftest and -p): once is the record
         return
     _STATE["collected"] = True
+    _start_workers(session.items)
     if not _SNAPSHOT:  # the tests are imported, no submission is yet: what the tests use is original
         _SNAPSHOT.update(function_snapshot(), **_state_now())
     tests = []
@@ -316,8 +317,18 @@ def _worker_for(module_name: str) -> WorkerProcess:
     if worker is None or not worker.in_step or worker.process.poll() is not None:
         if worker is not None:
             worker.close()
-        worker = _WORKERS[module_name] = WorkerProcess()
+        worker = _WORKERS[module_name] = WorkerProcess(preload_torch="torch" in sys.modules)
     return worker
+
+
+def _start_workers(items) -> None:
+    """A worker for each exercise the session tests, started now, so that its imports (torch's,
+    where the tests use it) run beside the rest of this process's start, not in the first test."""
+    modules = {
+        exercise.module for exercise in EXERCISES for item in items if _exercise_of(item) == exercise.id
+    }
+    for module_name in sorted(modules):
+        _worker_for(module_name)
 
 
 def _module_fixture(module_name: str):

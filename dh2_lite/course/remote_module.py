@@ -35,7 +35,13 @@ from typing import Any
 import numpy as np
 
 from dh2_lite.course import wire_format
-from dh2_lite.course.submission_worker import CallbackStub, leaves_and_objects, read_frame, write_frame
+from dh2_lite.course.submission_worker import (
+    PRELOAD_TORCH_ENV,
+    CallbackStub,
+    leaves_and_objects,
+    read_frame,
+    write_frame,
+)
 
 TRAVELS_BY_NAME = ("dh2_lite", "torch", "numpy", "math", "builtins", "functools", "operator")
 """Packages whose module-level functions the worker can import, so they travel by name."""
@@ -233,7 +239,8 @@ class RemoteModule:
 class WorkerProcess:
     """A worker process, kept for the tests of one exercise while it stays in step with this one."""
 
-    def __init__(self, environment: dict[str, str] | None = None):
+    def __init__(self, preload_torch: bool = False):
+        environment = dict(os.environ, **({PRELOAD_TORCH_ENV: "1"} if preload_torch else {}))
         grader_reads, worker_writes = os.pipe()
         worker_reads, grader_writes = os.pipe()
         self.process = subprocess.Popen(

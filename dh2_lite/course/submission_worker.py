@@ -34,6 +34,9 @@ from dh2_lite.course import wire_format
 
 _LENGTH = struct.Struct("<Q")
 
+PRELOAD_TORCH_ENV = "DH2_WORKER_PRELOAD_TORCH"
+"""Set to ``1`` by the grader when its tests use torch: the worker imports it before it is asked."""
+
 _FUNCTION_TYPES = (
     types.FunctionType,
     types.MethodType,
@@ -328,6 +331,9 @@ def main(request_fd: int, reply_fd: int) -> None:
     ``python -c "from dh2_lite.course.submission_worker import main; main(R, W)"`` (not ``-m``, so
     that the stubs the grader pickles find this module, not a second copy of it)."""
     global _WORKER
+    if os.environ.pop(PRELOAD_TORCH_ENV, "") == "1":  # while the grader collects its tests
+        import torch
+        import torch._dynamo  # noqa: F401  (what an optimiser's first step would import)
     _WORKER = Worker(os.fdopen(request_fd, "rb"), os.fdopen(reply_fd, "wb"))
     try:
         _WORKER.serve()
