@@ -16,8 +16,8 @@ import numpy as np
 import torch
 
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.exploration import explore
+from dh2_lite.run.settings import preset
 from dh2_lite.tasks.envs import env_dimensions, make_env
 from dh2_lite.tasks.rollouts import collect_episodes
 
@@ -35,8 +35,8 @@ def bare_steps_per_second(env_id: str, steps: int) -> float:
 
 def collecting_steps_per_second(env_id: str, episodes: int) -> float:
     config = preset("fast")
-    envs = [make_env(env_id) for _ in range(config.episodes_per_cycle)]
-    agent = DDPGAgent(env_dimensions(envs[0]), config)
+    envs = [make_env(env_id) for _ in range(config.loop.episodes_per_cycle)]
+    agent = DDPGAgent(env_dimensions(envs[0]), config.algorithm)
     rng = np.random.default_rng(0)
     steps, start = 0, time.perf_counter()
     for cycle in range(episodes // len(envs)):
@@ -54,7 +54,7 @@ def main() -> None:
     parser.add_argument("--env", default="FetchPush-v4")
     parser.add_argument("--episodes", type=int, default=40)
     args = parser.parse_args()
-    torch.set_num_threads(preset("fast").torch_threads)
+    torch.set_num_threads(preset("fast").loop.torch_threads)
     bare = bare_steps_per_second(args.env, args.episodes * 50)
     collecting = collecting_steps_per_second(args.env, args.episodes)
     print(

@@ -23,7 +23,7 @@ import time
 import torch
 from bench_updates import agent_update_step, bare_update_step  # the same updates bench_updates times
 
-from dh2_lite.rl.config import preset
+from dh2_lite.run.settings import preset
 
 
 def timed(step, updates: int) -> tuple[float, float]:
@@ -41,7 +41,7 @@ def timed(step, updates: int) -> tuple[float, float]:
 
 def agent_step(batch: int, compiled: bool):
     torch.manual_seed(0)
-    agent, step = agent_update_step(batch, preset("fast").hidden_sizes)
+    agent, step = agent_update_step(batch, preset("fast").algorithm.hidden_sizes)
     if compiled:
         for name in ("actor", "critic", "actor_target", "critic_target"):
             setattr(agent, name, torch.compile(getattr(agent, name)))
@@ -50,7 +50,7 @@ def agent_step(batch: int, compiled: bool):
 
 def bare_step(batch: int, compiled: bool):
     torch.manual_seed(0)
-    step = bare_update_step(batch, preset("fast").hidden_sizes)
+    step = bare_update_step(batch, preset("fast").algorithm.hidden_sizes)
     return torch.compile(step) if compiled else step
 
 
@@ -60,7 +60,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=512)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"one thread, batch {args.batch}, networks {preset('fast').hidden_sizes}")
+    print(f"one thread, batch {args.batch}, networks {preset('fast').algorithm.hidden_sizes}")
     print(f"{'update':>28} {'first call s':>13} {'ms / update':>12}")
     results = {}
     for name, make, compiled in (

@@ -140,14 +140,14 @@ def transfer(args) -> list[dict]:
     import multiprocessing
 
     from dh2_lite.rl.agent import DDPGAgent
-    from dh2_lite.rl.config import preset
     from dh2_lite.run.collector import _transportable
+    from dh2_lite.run.settings import preset
     from dh2_lite.tasks.envs import env_dimensions, make_task_env
     from dh2_lite.tasks.rollouts import collect_episodes
 
     config = preset(args.preset)
-    envs = [make_task_env(args.env) for _ in range(config.episodes_per_cycle)]
-    agent = DDPGAgent(env_dimensions(envs[0]), config)
+    envs = [make_task_env(args.env) for _ in range(config.loop.episodes_per_cycle)]
+    agent = DDPGAgent(env_dimensions(envs[0]), config.algorithm)
     episodes, _ = collect_episodes(envs, agent.policy_action, list(range(len(envs))))
     message = ("collect", 0, 0.3, _transportable(agent.policy_state()))
     here, there = multiprocessing.get_context("fork").Pipe()

@@ -1,7 +1,7 @@
 """Uniform against prioritised demonstrations: the paper's DH² and DH² with cloning, 3 seeds each.
 
 The DH² paper's §6 names its next step, "prioritized sampling from human demonstrations data";
-``TrainConfig.demo_sampling=prioritized`` does it as PER within the demonstration buffer
+``AlgorithmConfig.demo_sampling=prioritized`` does it as PER within the demonstration buffer
 (``dh2_lite.rl.prioritized``). This script measures whether it helps, on FetchPickAndPlace and FetchSlide:
 
     python bench/bench_prioritized_demos.py              # train and test every cell (resumable)

@@ -38,15 +38,15 @@ def main() -> None:
     args = parser.parse_args()
 
     runs = [(path, *load_agent(path)) for path in args.checkpoints]  # each read once
-    env_id, config = runs[0][2]["env_id"], runs[0][2]["config"]
+    env_id, config = runs[0][2]["env_id"], runs[0][1].config  # the algorithm's settings
     episodes = load_demonstrations(args.demos, env_id=env_id).episodes()
     storage = {key: np.asarray(value, dtype=np.float32) for key, value in episodes.items()}
     env = make_task_env(env_id)
-    sampler = HerSampler(env.unwrapped.compute_reward, GoalStrategy(config["her_strategy"]), config["her_k"])
+    sampler = HerSampler(env.unwrapped.compute_reward, GoalStrategy(config.her_strategy), config.her_k)
     rows = sampler.sample(storage, len(storage["action"]), ROWS, np.random.default_rng(args.seed))
     relabelled, reached = rows["relabelled"], rows["reward"] == 0
     kinds = {"own goal": ~relabelled, "relabelled": relabelled, "relabelled, reached": relabelled & reached}
-    print(f"{env_id}: {ROWS} demonstration rows, HER {config['her_strategy']} k={config['her_k']:g}")
+    print(f"{env_id}: {ROWS} demonstration rows, HER {config.her_strategy} k={config.her_k:g}")
     for path, agent, metadata in runs:
         shares = [
             f"{kind} {q_filter_share(agent, rows['observation'][m], rows['goal'][m], rows['action'][m]):.2f}"

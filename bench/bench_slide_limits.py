@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.clone:
         from dh2_lite.demos.recording import record_episodes
         from dh2_lite.lessons.behaviour_cloning import train_behaviour_cloning
-        from dh2_lite.rl.config import preset
+        from dh2_lite.run.settings import preset
 
         demos = record_episodes(ENV_ID, 100, seed=10_000, only_successful=True, progress=False)
         cloned = train_behaviour_cloning(

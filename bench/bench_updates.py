@@ -17,11 +17,11 @@ import numpy as np
 import torch
 
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.her import HerSampler
 from dh2_lite.rl.networks import Actor, Critic
 from dh2_lite.rl.replay_buffer import EpisodeReplayBuffer
+from dh2_lite.run.settings import preset
 
 PUSH = EnvDimensions(observation_dim=25, goal_dim=3, action_dim=4, horizon=50)
 
@@ -56,7 +56,7 @@ def bare_update_step(batch: int, hidden: tuple[int, ...]) -> Callable[[], None]:
 def agent_update_step(batch: int, hidden: tuple[int, ...]) -> tuple[DDPGAgent, Callable[[], object]]:
     """The fast preset's agent (with ``hidden``) and one ``DDPGAgent.update`` of a HER-sampled batch
     per call, from a buffer of 200 random Push-sized episodes."""
-    config = dataclasses.replace(preset("fast"), batch_size=batch, hidden_sizes=hidden)
+    config = dataclasses.replace(preset("fast").algorithm, batch_size=batch, hidden_sizes=hidden)
     rng = np.random.default_rng(0)
     sampler = HerSampler(lambda ag, g, info: -(np.linalg.norm(ag - g, axis=-1) > 0.05).astype(np.float32))
     buffer = EpisodeReplayBuffer(100_000, 25, 3, 4, 50, sampler)

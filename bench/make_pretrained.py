@@ -121,6 +121,7 @@ def ship_from_run(folder: Path, command: str, episodes: int) -> None:
             "env_steps": metadata["env_steps"],
             "wall_seconds": round(metadata["wall_seconds"], 2),
             "command": command,
+            "config": metadata["config"],  # the run's settings: the JSON keeps its loop's
         }
         success, _ = float16_success(agent, description, episodes, SELECTION_SEED)
         if len(moments) > 1:
@@ -177,8 +178,8 @@ def ship_from_to_target(table: Path, episodes: int) -> None:
         if key not in best or rank > best[key][0]:
             best[key] = (rank, row)
     for (env_id, algo), (rank, row) in sorted(best.items()):
-        agent, _ = load_agent(Path(row["run"]) / "checkpoint.pt")
-        description = run_description(row, to_target_command(row))
+        agent, metadata = load_agent(Path(row["run"]) / "checkpoint.pt")
+        description = {**run_description(row, to_target_command(row)), "config": metadata["config"]}
         selection = (row["selection_seeds"], rank[1])
         ship(agent, description, selection, table1_to_target.REPORT_SEED, episodes)
 
@@ -210,12 +211,12 @@ def ship_from_table(table: Path, episodes: int) -> None:
         ):
             best[key] = row
     for (env_id, algo), row in sorted(best.items()):
-        agent, _ = load_agent(Path(row["run"]) / "checkpoint.pt")
+        agent, metadata = load_agent(Path(row["run"]) / "checkpoint.pt")
         command = (
             f"python -m dh2_lite reproduce --tasks {env_id} --algos {algo} --presets {row['preset']} "
             f"--seeds {row['seed']} --seconds {row['budget_seconds']:g}"
         )
-        description = run_description(row, command)
+        description = {**run_description(row, command), "config": metadata["config"]}
         ship_if_better(agent, description, episodes)
 
 

@@ -173,9 +173,11 @@ for seed in SEEDS:
             progress=not SMOKE,
             functions=yours,
         )
-config = TrainRequest(
-    ENV_ID, ALGO, preset=PRESET, overrides={"demo_sampling": "prioritized"}, steps=STEPS
-).config()
+config = (
+    TrainRequest(ENV_ID, ALGO, preset=PRESET, overrides={"demo_sampling": "prioritized"}, steps=STEPS)
+    .config()
+    .algorithm
+)  # the priorities' settings are the algorithm's
 updates = results["prioritised"][SEEDS[0]].history[-1]["updates"]
 beta = annealed_beta(config.priority_beta0, updates, config.priority_beta_updates)
 print(

@@ -31,7 +31,7 @@ indices    (B,)       the items drawn for one batch (repeats allowed)
 w          (B,)       the rows' importance weights, > 0, mean 1
 =========  =========  ===================================================
 
-One update with ``TrainConfig.demo_sampling`` set to ``prioritized``
+One update with ``AlgorithmConfig.demo_sampling`` set to ``prioritized``
 (``dh2_lite.rl.prioritized.PrioritizedSampler`` calls your functions, through ``impl.prioritized_functions``):
 
 1. ``P = sampling_probabilities(p, α)`` (6.1);
@@ -45,7 +45,7 @@ The project, once the grader passes: train ``dh2_bc`` with
 with ``functions=implementation().training_functions``, so your code draws the
 demonstrations), on the same seeds and the same budget, and say what
 prioritising changed (success, the critic's loss, how often the rarest
-demonstrations are drawn). The settings are ``TrainConfig.priority_alpha``,
+demonstrations are drawn). The settings are ``AlgorithmConfig.priority_alpha``,
 ``priority_beta0``, ``priority_beta_updates`` and ``priority_eps``.
 """
 

@@ -7,7 +7,7 @@ The losses of exercises 2 and 4 say *what* each network minimises; this one says
    *just updated*, frozen so the actor's loss does not train it; the Q-filter reads the same
    updated critic;
 3. the soft update of μ' and Q', after both steps, on the updates ``update_targets`` marks
-   (every ``TrainConfig.target_update_interval``-th).
+   (every ``AlgorithmConfig.target_update_interval``-th).
 
 ``parts`` (``UpdateParts``) holds the four networks, the two optimizers and the losses (yours,
 with what the agent adds around them); ``batch`` (``UpdateBatch``) the minibatch as tensors.

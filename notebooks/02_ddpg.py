@@ -197,7 +197,7 @@ print(f"critic not frozen: mean Q(s, random a) moved by {actor_steps(False):+.3f
 # from the target networks; the critic frozen; the actor's step on the critic *just updated*,
 # with, for DH² with cloning (lesson 04), its Q-filter's $Q(s, a)$ from that same critic; the
 # critic unfrozen; then, on the updates `update_targets` marks (every
-# `TrainConfig.target_update_interval`-th), the soft update of both targets. Each step is
+# `AlgorithmConfig.target_update_interval`-th), the soft update of both targets. Each step is
 # `zero_grad`, `backward`, `average_gradients` (the mean over the processes of a data-parallel
 # run; nothing in one process), `step`. The losses are exercise 2's (and, from lesson 04,
 # exercise 4's): you write only the order. The cell runs its grader, whose messages name what a

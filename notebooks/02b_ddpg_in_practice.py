@@ -125,16 +125,16 @@ for done in (0.0, 1.0):
 #
 # A Fetch policy that always fails is paid −1 at every step, and `done` is never set. Guess
 # before you run the next cell: what value does the critic's $Q$ converge to, if every reward
-# it ever sees is −1, with the agent's $\gamma$ (`TrainConfig().gamma`)? Write it in
+# it ever sees is −1, with the agent's $\gamma$ (`AlgorithmConfig().gamma`)? Write it in
 # `my_guess`. The cell feeds your `td_target` its own output, again and again, with no `done`:
 # each backup is what one more round of TD targets does to a critic that fits them exactly.
 
 # %%
-from dh2_lite.rl.config import TrainConfig
+from dh2_lite.rl.config import AlgorithmConfig
 
 my_guess = None  # your prediction: the value Q converges to
 
-gamma = TrainConfig().gamma
+gamma = AlgorithmConfig().gamma
 q, after = torch.zeros(1), {}
 for backup in range(1, 1_001):
     q = ex02.td_target(torch.tensor([-1.0]), q, gamma)  # y = −1 + γ Q′: never done, so Q′ always counts
@@ -151,11 +151,11 @@ print("never done, the critic bootstraps past the 50-step limit: its Q counts an
 # Neither is in the DH² paper. Both come from the HER paper's experiments (Andrychowicz
 # et al. 2017, appendix A) and its code, which the course's agent follows (`agent.py`):
 #
-# * **Return clipping** (`TrainConfig.clip_return`). With rewards in $\{-1, 0\}$, no
+# * **Return clipping** (`AlgorithmConfig.clip_return`). With rewards in $\{-1, 0\}$, no
 #   discounted return lies outside $[-1/(1-\gamma), 0]$ ($-50$ for $\gamma = 0.98$), so the
 #   agent clamps $y$ to that range. One line of reason: a young critic's errors cannot then
 #   bootstrap into values that no episode can have.
-# * **The action penalty** in the actor's loss (`TrainConfig.action_l2`), for a batch of
+# * **The action penalty** in the actor's loss (`AlgorithmConfig.action_l2`), for a batch of
 #   $B$ rows and $A$ action dimensions ($A = 4$ on Fetch):
 #   $\lambda_a \cdot \frac{1}{BA}\sum_{i=1}^{B}\sum_{j=1}^{A} \mu_j(s_i)^2$, the mean over the batch
 #   *and* the action dimensions, as `agent.py` computes it (`(policy_action**2).mean()`).

@@ -234,9 +234,9 @@ display(Image(figure_png(architecture_figure(), dpi=72 if SMOKE else 100)))
 # Line 8 is the `future` strategy; the others take their index from
 # `rl.her.sample_goal_indices`. Line 10's "the same way" includes lines 8–9, HER's relabelling:
 # §4.1 does not say whether HER relabels demonstrations; the course does (`demo_her`). Line 13's
-# penalty (its weight λa is `TrainConfig.action_l2`) and line 11's clipping are added by the
+# penalty (its weight λa is `AlgorithmConfig.action_l2`) and line 11's clipping are added by the
 # agent around the graded functions, and `dh2` calls the same `dh2_actor_loss` with λ = 0. With
-# `TrainConfig.pipelined`, a second process plays line 4's episodes, with the actor as it was
+# `LoopConfig.pipelined`, a second process plays line 4's episodes, with the actor as it was
 # one cycle before, and runs line 16's tests, while this one makes line 6's updates. Read them
 # in [`rl/agent.py`](../dh2_lite/rl/agent.py), [`rl/her.py`](../dh2_lite/rl/her.py),
 # [`rl/losses.py`](../dh2_lite/rl/losses.py), [`rl/demo_buffer.py`](../dh2_lite/rl/demo_buffer.py)
@@ -382,12 +382,12 @@ _ = widgets.interact(
 import torch
 
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import preset
+from dh2_lite.run.settings import preset
 from dh2_lite.tasks.envs import env_dimensions
 
 dims = env_dimensions(make_env(ENV_ID))
 torch.manual_seed(0)  # the fresh networks' weights, the same every run
-agent = DDPGAgent(dims, preset("smoke"))
+agent = DDPGAgent(dims, preset("smoke").algorithm)  # the agent takes the algorithm's settings
 agent.update_normalizers(demos.episodes())
 mixed, is_demo = show_mix(64)
 x = agent.network_input(mixed["observation"], mixed["goal"])

@@ -111,8 +111,9 @@ for sentence in headline_sentences(read_rows(repo_root() / "results" / "table1_t
 # %% [markdown]
 # ## Settings
 #
-# The fields of `TrainConfig` where `preset("paper")` and `preset("fast")` differ, then the
-# training loop, which both run the same way. Why `paper` holds what it holds, and where each of
+# A run's settings (`TrainConfig`) come in two parts: the algorithm's (`.algorithm`), where
+# `preset("paper")` and `preset("fast")` differ in the fields below, and the training loop's
+# (`.loop`), which both run the same way. Why `paper` holds what it holds, and where each of
 # the library's additions comes from: [`docs/settings.md`](../docs/settings.md).
 
 # %%
@@ -120,11 +121,11 @@ import dataclasses
 
 from IPython.display import Markdown, display
 
-from dh2_lite.rl.config import TrainConfig, preset
+from dh2_lite.run.settings import preset
 
 paper, fast = preset("paper"), preset("fast")
-names = [field.name for field in dataclasses.fields(TrainConfig)]
-differ = [name for name in names if getattr(paper, name) != getattr(fast, name)]
+names = [field.name for field in dataclasses.fields(paper.algorithm)]
+differ = [name for name in names if getattr(paper.algorithm, name) != getattr(fast.algorithm, name)]
 
 
 def shown(value):
@@ -132,8 +133,11 @@ def shown(value):
 
 
 table = ["| field | `paper` | `fast` |", "|---|---|---|"]
-table += [f"| `{name}` | {shown(getattr(paper, name))} | {shown(getattr(fast, name))} |" for name in differ]
-display(Markdown(f"**{len(differ)} of the {len(names)} fields differ:**\n\n" + "\n".join(table)))
+table += [
+    f"| `{name}` | {shown(getattr(paper.algorithm, name))} | {shown(getattr(fast.algorithm, name))} |"
+    for name in differ
+]
+display(Markdown(f"**{len(differ)} of the algorithm's {len(names)} fields differ:**\n\n" + "\n".join(table)))
 LOOP = {
     "episodes_per_cycle": "episodes played (side by side) before each round of updates",
     "updates_per_cycle": "gradient updates after each cycle's episodes are stored",
@@ -141,9 +145,9 @@ LOOP = {
     "eval_episodes": "deterministic test episodes at the end of each epoch",
     "pipelined": "the next episodes and the tests play in a second process during the updates",
 }
-assert all(getattr(paper, name) == getattr(fast, name) for name in LOOP)  # one loop for both
+assert paper.loop == fast.loop  # one loop for both
 loop = ["| setting | value | what it means |", "|---|---|---|"]
-loop += [f"| `{name}` | {shown(getattr(fast, name))} | {meaning} |" for name, meaning in LOOP.items()]
+loop += [f"| `{name}` | {shown(getattr(fast.loop, name))} | {meaning} |" for name, meaning in LOOP.items()]
 display(Markdown("**The loop, the same in both:**\n\n" + "\n".join(loop)))
 
 # %% [markdown]

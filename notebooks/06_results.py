@@ -170,7 +170,7 @@ display(Markdown(shipped_against_paper_markdown()))
 #
 # Ours is the mean ± standard deviation over seeds (n in brackets), one row per task and
 # budget. `fast` is the preset that learns fastest on a laptop; `paper` is the paper's
-# stated settings (§5.3–5.4, read as `dh2_lite/rl/config.py` says, with the library's choices
+# stated settings (§5.3–5.4, read as `dh2_lite/run/settings.py` says, with the library's choices
 # where the paper is silent, and HER's future strategy where its §3.3 describes `final`), run for
 # DH² only. The `dh2` `fast` column was trained ten days after the others (22 December 2026), on a
 # shared machine, and reached fewer env steps under the same budget (the cell prints each cell's
@@ -412,7 +412,7 @@ print(f"  rewards recomputed, as HER:    {recomputed} ({recomputed / transitions
 # 'sigmoid'" output activations (a sigmoid lies in (0, 1), Fetch's actions in [−1, 1]; the
 # course's actor ends in tanh, as DDPG's did); §4.1 samples "N random minibatches" of
 # demonstrations, where §4 defines $N$ as the size of a minibatch (`preset("paper")` reads
-# it as $N$ transitions, `dh2_lite/rl/config.py`).
+# it as $N$ transitions, `dh2_lite/run/settings.py`).
 #
 # The next cell checks item 5 on a real batch-norm layer: each feature comes out with mean 0 over
 # the minibatch, not 1.

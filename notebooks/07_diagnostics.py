@@ -455,6 +455,7 @@ print(
 
 # %%
 from dh2_lite.lessons.curve_noise import spread_after_target, spread_over_test_noise, successes_after_target
+from dh2_lite.run.settings import preset
 
 rng = np.random.default_rng(0)
 unchanging = rng.binomial(20, 0.9, size=25) / 20  # 25 tests of 20 episodes, p = 0.9 throughout
@@ -464,7 +465,7 @@ print(
     f"spread / noise {spread.ratio:.2f}, beyond noise: {spread.beyond_noise()}"
 )
 successes = [row["success_rate"] for row in reach.history]
-ours = spread_after_target(successes, 0.9, reach.agent.config.eval_episodes)
+ours = spread_after_target(successes, 0.9, preset(PRESET).loop.eval_episodes)  # episodes per test
 if ours is None:
     print(
         f"this run's tests after its first at 0.9: {successes_after_target(successes, 0.9)}: none, fewer "

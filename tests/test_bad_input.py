@@ -221,32 +221,28 @@ BOUNDS = [
     ("q_filter", "yes", "q_filter must be true or false"),
     ("her_strategy", 3, "unknown HER strategy"),
 ]
-"""(field, value, what the refusal says): every bound ``TrainConfig.validate`` holds."""
+"""(field, value, what the refusal says): every bound ``TrainConfig.validate`` holds (each part's,
+the algorithm's and the loop's)."""
 
 
 @pytest.mark.parametrize("field, value, message", BOUNDS, ids=[f"{f}={v!r}" for f, v, _ in BOUNDS])
 def test_each_setting_is_bounded_and_named_with_its_value(field, value, message):
-    import dataclasses
-
     from dh2_lite.errors import UserError
-    from dh2_lite.rl.config import preset
+    from dh2_lite.run.settings import preset
 
     with pytest.raises(UserError) as error:
-        dataclasses.replace(preset("fast"), **{field: value}).validate()
+        preset("fast").replace(**{field: value}).validate()
     text = str(error.value)
     assert message in text and len(text.splitlines()) == 1, text
     assert field in text or field == "her_strategy", text
 
 
 def test_the_presets_and_the_bounds_themselves_are_accepted():
-    import dataclasses
-
-    from dh2_lite.rl.config import PRESETS, preset
+    from dh2_lite.run.settings import PRESETS, preset
 
     for config in PRESETS.values():
         config.validate()
-    dataclasses.replace(
-        preset("fast"),
+    preset("fast").replace(
         hidden_sizes=(4096,) * 8,
         buffer_size=10_000_000,
         batch_size=65_536,

@@ -83,13 +83,16 @@ def test_the_scheme_is_chosen_by_name_and_a_run_saved_with_the_old_flag_keeps_it
     (before the schemes had names) loads as the scheme it ran; the old override says the new one."""
     from dh2_lite.errors import UserError
     from dh2_lite.rl.batch_sources import DEMO_SAMPLINGS
-    from dh2_lite.rl.config import TrainConfig, preset
     from dh2_lite.run.overrides import apply_overrides, parse_overrides
+    from dh2_lite.run.settings import TrainConfig, preset
 
     saved = preset("fast").to_dict()
-    del saved["demo_sampling"]
+    del saved["algorithm"]["demo_sampling"]
     for old, scheme in ((True, "prioritized"), (False, "uniform")):
-        assert TrainConfig.from_dict({**saved, "demo_priority": old}).demo_sampling == scheme
+        nested = {**saved, "algorithm": {**saved["algorithm"], "demo_priority": old}}
+        flat = {**saved["algorithm"], **saved["loop"], "demo_priority": old}  # as saved before the split
+        assert TrainConfig.from_dict(nested).algorithm.demo_sampling == scheme
+        assert TrainConfig.from_dict(flat).algorithm.demo_sampling == scheme
     assert set(DEMO_SAMPLINGS) >= {"uniform", "prioritized"}
     with pytest.raises(UserError, match="demo_sampling=prioritized"):
         parse_overrides(["demo_priority=true"])

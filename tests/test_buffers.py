@@ -92,10 +92,10 @@ def test_normalizer_standardises_and_clips():
 
 
 def test_paper_epsilon_decays_linearly_then_stays():
-    from dh2_lite.rl.config import preset
     from dh2_lite.rl.exploration import linear_epsilon
+    from dh2_lite.run.settings import preset
 
-    paper = preset("paper")
+    paper = preset("paper").algorithm
 
     def at(step: int) -> float:
         return linear_epsilon(

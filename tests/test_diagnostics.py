@@ -19,8 +19,8 @@ from dh2_lite.lessons.diagnostics import (
     value_check,
 )
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.normalizer import RunningNormalizer
+from dh2_lite.run.settings import preset
 from dh2_lite.tasks.envs import env_dimensions
 from dh2_lite.tasks.toy_envs import BitFlippingEnv
 
@@ -29,7 +29,7 @@ from dh2_lite.tasks.toy_envs import BitFlippingEnv
 def env_and_agent():
     torch.manual_seed(0)
     env = BitFlippingEnv(4)
-    return env, DDPGAgent(env_dimensions(env), preset("smoke"))
+    return env, DDPGAgent(env_dimensions(env), preset("smoke").algorithm)
 
 
 def test_discounted_returns_by_hand():

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import torch
 
-from dh2_lite.rl.config import preset
+from dh2_lite.run.settings import preset
 
 pytestmark = pytest.mark.slow  # real training runs, each seconds to a minute
 
@@ -36,14 +36,14 @@ RANK_SCRIPT = textwrap.dedent(
     import torch
 
     from dh2_lite.rl.agent import DDPGAgent
-    from dh2_lite.rl.config import preset
+    from dh2_lite.run.settings import preset
     from dh2_lite.run.distributed import join, leave
     from dh2_lite.rl.dimensions import EnvDimensions
 
     workers = join("cpu")
     torch.manual_seed(100 + workers.rank)  # each rank draws other weights: joining must make them equal
     dimensions = EnvDimensions(observation_dim=3, goal_dim=2, action_dim=2, horizon=5)
-    agent = DDPGAgent(dimensions, preset("smoke"), "cpu", workers=workers)
+    agent = DDPGAgent(dimensions, preset("smoke").algorithm, "cpu", workers=workers)
     initial = {name: value.clone() for name, value in agent.actor.state_dict().items()}
     rng = np.random.default_rng(workers.rank)  # and each rank sees its own data
     episodes = {
@@ -120,7 +120,7 @@ def test_two_ranks_end_with_identical_parameters_and_the_union_statistics(tmp_pa
 
 
 def test_with_n_workers_each_rank_makes_n_times_the_updates_of_a_cycle_unless_told_not_to():
-    fast = preset("fast")
+    fast = preset("fast").loop
     assert [fast.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 80, 320]
     baselines = dataclasses.replace(fast, updates_times_workers=False)
     assert [baselines.updates_per_rank_cycle(n) for n in (1, 2, 8)] == [40, 40, 40]
@@ -182,7 +182,7 @@ def test_two_workers_write_a_checkpoint_eval_loads_and_a_killed_run_resumes(tmp_
     assert trained.returncode == 0, trained.stderr[-2000:]
     rows = history(out)
     assert [row["workers"] for row in rows] == [2, 2] and rows[-1]["env_steps"] == 800  # both ranks' steps
-    smoke = preset("smoke")
+    smoke = preset("smoke").loop
     cycles = 800 // (2 * smoke.episodes_per_cycle * 50)  # FetchReach's episodes last 50 steps
     assert rows[-1]["updates"] == cycles * 2 * smoke.updates_per_cycle, "each rank makes 2x the updates"
     assert (out / "replay_buffer.rank1.pt").exists(), "rank 1 keeps its own buffer for --resume"

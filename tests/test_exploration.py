@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from dh2_lite.errors import UserError
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.exploration import (
     EXPLORATIONS,
     EpsilonSchedule,
@@ -18,6 +17,7 @@ from dh2_lite.rl.exploration import (
     make_exploration,
 )
 from dh2_lite.run.overrides import apply_overrides
+from dh2_lite.run.settings import preset
 
 
 def noise_of(exploration, steps: int, rows: int = 256, action_dim: int = 4) -> np.ndarray:
@@ -68,9 +68,9 @@ def test_each_exploration_keeps_actions_in_range_and_replays_from_its_seed(name)
 
 def test_settings_name_the_exploration_and_a_misspelt_one_is_refused():
     config = apply_overrides(preset("smoke"), {"exploration": "ornstein_uhlenbeck", "noise_std": 0.3})
-    made = config.make_exploration()
+    made = config.algorithm.make_exploration()
     assert isinstance(made, OrnsteinUhlenbeckExploration) and made.sigma == 0.3
-    assert isinstance(preset("fast").make_exploration(), GaussianExploration)
+    assert isinstance(preset("fast").algorithm.make_exploration(), GaussianExploration)
     with pytest.raises(
         UserError, match="unknown exploration 'ou'; choose one of: gaussian, ornstein_uhlenbeck"
     ):

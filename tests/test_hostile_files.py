@@ -254,16 +254,28 @@ HOSTILE_CHECKPOINTS = {
         edit_metadata(lambda m: m.update(env_id="BitFlipping-400000000")),
         "unknown env 'BitFlipping-400000000'",
     ),
-    "hidden 8000x2": (edit_metadata(lambda m: m["config"].update(hidden_sizes=[8000, 8000])), "hidden_sizes"),
-    "hidden 1e7x2": (
-        edit_metadata(lambda m: m["config"].update(hidden_sizes=[10**7, 10**7])),
+    "hidden 8000x2": (
+        edit_metadata(lambda m: m["config"]["algorithm"].update(hidden_sizes=[8000, 8000])),
         "hidden_sizes",
     ),
-    "hidden -4": (edit_metadata(lambda m: m["config"].update(hidden_sizes=[-4])), "got (-4,)"),
-    "hidden a number": (edit_metadata(lambda m: m["config"].update(hidden_sizes=5)), "config does not fit"),
-    "buffer 1e15": (edit_metadata(lambda m: m["config"].update(buffer_size=10**15)), "buffer_size"),
-    "actor_lr NaN": (edit_metadata(lambda m: m["config"].update(actor_lr=math.nan)), "actor_lr"),
-    "batch_norm a string": (edit_metadata(lambda m: m["config"].update(batch_norm="yes")), "batch_norm"),
+    "hidden 1e7x2": (
+        edit_metadata(lambda m: m["config"]["algorithm"].update(hidden_sizes=[10**7, 10**7])),
+        "hidden_sizes",
+    ),
+    "hidden -4": (edit_metadata(lambda m: m["config"]["algorithm"].update(hidden_sizes=[-4])), "got (-4,)"),
+    "hidden a number": (
+        edit_metadata(lambda m: m["config"]["algorithm"].update(hidden_sizes=5)),
+        "config does not fit",
+    ),
+    "buffer 1e15": (
+        edit_metadata(lambda m: m["config"]["algorithm"].update(buffer_size=10**15)),
+        "buffer_size",
+    ),
+    "actor_lr NaN": (edit_metadata(lambda m: m["config"]["algorithm"].update(actor_lr=math.nan)), "actor_lr"),
+    "batch_norm a string": (
+        edit_metadata(lambda m: m["config"]["algorithm"].update(batch_norm="yes")),
+        "batch_norm",
+    ),
     "observation_dim 1e7": (
         edit_metadata(lambda m: m["dimensions"].update(observation_dim=10**7)),
         "observation_dim must be a whole number from 1 to 10000",
@@ -353,7 +365,7 @@ HOSTILE_BUFFERS = {
     "next_slot a float": (edit_buffer(lambda b: b.update(next_slot=2.5)), "next_slot 2.5"),
     "next_slot not where the ring writes": (edit_buffer(lambda b: b.update(next_slot=1)), "writes next"),
     "more episodes than its capacity": (
-        edit_metadata(lambda m: m["config"].update(buffer_size=100)),  # 2 episodes of 50 steps
+        edit_metadata(lambda m: m["config"]["algorithm"].update(buffer_size=100)),  # 2 episodes of 50 steps
         "more than its capacity of 2",
     ),
     "arrays of different lengths": (
@@ -369,7 +381,7 @@ HOSTILE_BUFFERS = {
         "goal_normalizer.count",
     ),
     "its config's buffer 1e15": (
-        edit_metadata(lambda m: m["config"].update(buffer_size=10**15)),
+        edit_metadata(lambda m: m["config"]["algorithm"].update(buffer_size=10**15)),
         "buffer_size",
     ),
     "its metadata nested deep": (

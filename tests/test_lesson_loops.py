@@ -8,7 +8,7 @@ import pytest
 from dh2_lite.lessons.behaviour_cloning import train_behaviour_cloning
 from dh2_lite.lessons.classic_ddpg import ClassicDDPGConfig, train_classic_ddpg
 from dh2_lite.lessons.dqn import DQNConfig, train_bit_flipping
-from dh2_lite.rl.config import preset
+from dh2_lite.run.settings import preset
 
 
 def test_bit_flipping_stops_at_its_episode_budget():
@@ -65,7 +65,7 @@ def test_behaviour_cloning_calls_the_given_loss(reach_demos):
     train_behaviour_cloning(
         "FetchReach-v4", reach_demos, config, updates=5, eval_every=5, bc_loss=counting_bc_loss
     )
-    assert len(calls) == 5 and calls[0] == (config.batch_size, 4)
+    assert len(calls) == 5 and calls[0] == (config.algorithm.batch_size, 4)
 
 
 def test_behaviour_cloning_refuses_an_empty_budget(reach_demos):

@@ -14,8 +14,8 @@ import torch
 
 from dh2_lite.rl import losses
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.dimensions import EnvDimensions
+from dh2_lite.run.settings import preset
 
 
 def test_td_target_refuses_the_silent_broadcast_and_says_why():
@@ -51,7 +51,7 @@ def test_dh2_actor_loss_by_hand_and_without_demonstrations():
 
 @pytest.mark.parametrize("bias, expected", [(50.0, 0.0), (-500.0, -1.0 / (1.0 - 0.98))])
 def test_agent_clips_td_targets_to_the_reachable_returns(bias, expected):
-    config = dataclasses.replace(preset("smoke"), gamma=0.98)
+    config = dataclasses.replace(preset("smoke").algorithm, gamma=0.98)
     agent = DDPGAgent(EnvDimensions(observation_dim=3, goal_dim=2, action_dim=2, horizon=5), config)
     with torch.no_grad():
         last = [module for module in agent.critic_target.modules() if isinstance(module, torch.nn.Linear)][-1]
@@ -85,7 +85,7 @@ def test_the_cloning_weight_halves_every_half_life_and_is_the_one_the_actor_loss
     is_demo = np.array([False, False, False, True, True, True])
     for half_life, expected in [(2, [8.0, 8.0 * 0.5**0.5, 4.0, 8.0 * 0.5**1.5]), (0, [8.0] * 4)]:
         weights_seen.clear()
-        config = dataclasses.replace(preset("smoke"), bc_weight=8.0, bc_weight_half_life=half_life)
+        config = dataclasses.replace(preset("smoke").algorithm, bc_weight=8.0, bc_weight_half_life=half_life)
         agent = DDPGAgent(dimensions, config, functions=AgentFunctions(dh2_actor_loss=recording_loss))
         logged = [agent.update(batch, is_demo)["bc_weight"] for _ in range(4)]
         assert weights_seen == pytest.approx(expected), f"half-life {half_life}: λ per update"

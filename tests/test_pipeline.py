@@ -16,11 +16,11 @@ from pathlib import Path
 import pytest
 
 from dh2_lite.rl.agent import AgentFunctions
-from dh2_lite.rl.config import preset
 from dh2_lite.rl.losses import critic_loss
 from dh2_lite.run.checkpoint import load_checkpoint
 from dh2_lite.run.interrupts import TrainingInterrupted
 from dh2_lite.run.request import TrainRequest
+from dh2_lite.run.settings import preset
 from dh2_lite.run.training import train
 from dh2_lite.run.training_run import TrainingFunctions
 
@@ -125,7 +125,7 @@ def test_a_resumed_run_whose_budget_is_already_met_still_logs_the_test_its_last_
 
     def critic_loss_that_stops_in_cycle_3(q, target):
         calls.append(1)
-        if len(calls) == 2 * preset("smoke").updates_per_cycle + 2:
+        if len(calls) == 2 * preset("smoke").loop.updates_per_cycle + 2:
             os.kill(os.getpid(), signal.SIGINT)
         return critic_loss(q, target)
 
@@ -324,7 +324,7 @@ def test_a_silent_collector_is_given_up_in_one_line(tmp_path):
     config = preset("smoke")
     env = make_env("FetchReach-v4")
     collector = Collector(
-        "FetchReach-v4", env_dimensions(env), config, config.make_exploration(), 0, 0, silence_s=2
+        "FetchReach-v4", env_dimensions(env), config, config.algorithm.make_exploration(), 0, 0, silence_s=2
     )
     env.close()
     pid = collector.pid

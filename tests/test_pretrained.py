@@ -39,7 +39,9 @@ def test_a_shipped_policy_acts_like_the_agent_it_came_from(exported):
 
     agent, path = exported
     loaded, description = load_policy(path)
-    assert description["env_id"] == "FetchReach-v4" and description["config"]["hidden_sizes"] == [32, 32]
+    assert description["env_id"] == "FetchReach-v4" and description["config"]["algorithm"][
+        "hidden_sizes"
+    ] == [32, 32]
     env = make_env("FetchReach-v4")
     observation, _ = env.reset(seed=3)
     # float16 weights: the same actions to about three decimals
@@ -89,7 +91,12 @@ def damaged(tmp_path: Path, source: Path) -> Path:
                 json.dumps(
                     {
                         **json.loads(p.read_text()),
-                        "config": {**json.loads(p.read_text())["config"], "hidden_sizes": [64, 64]},
+                        "config": {
+                            "algorithm": {
+                                **json.loads(p.read_text())["config"]["algorithm"],
+                                "hidden_sizes": [64, 64],
+                            }
+                        },
                     }
                 )
             ),

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from dh2_lite.rl.config import TrainConfig
+from dh2_lite.rl.config import AlgorithmConfig
 from dh2_lite.rl.dimensions import EnvDimensions
+from dh2_lite.run.loop_config import LoopConfig
 from dh2_lite.run.run_record import RunRecord
+from dh2_lite.run.settings import TrainConfig
 
 FIXTURE = Path(__file__).resolve().parent / "fixtures" / "run_record_2026-12-22.json"
 """The metadata of a 100-step smoke run's checkpoint.pt, written by dh2_lite on 22 December 2026."""
@@ -22,10 +24,13 @@ def test_a_record_written_on_22_december_2026_still_reads_and_round_trips():
     assert isinstance(record.config, TrainConfig) and isinstance(record.dimensions, EnvDimensions)
     assert (record.env_id, record.algo, record.env_steps) == ("FetchReach-v4", "ddpg_her", saved["env_steps"])
     assert record.history == saved["history"] and record.numpy_rng == saved["numpy_rng"]
-    written = dict(saved, config=dict(saved["config"]))  # today's names: demo_priority is demo_sampling
-    written["config"]["demo_sampling"] = (
-        "prioritized" if written["config"].pop("demo_priority") else "uniform"
-    )
+    flat = dict(saved["config"])  # today's names: demo_priority is demo_sampling
+    flat["demo_sampling"] = "prioritized" if flat.pop("demo_priority") else "uniform"
+    # ...and today's form: the flat dict split in two, every field in the part that owns it
+    parts = {"algorithm": AlgorithmConfig, "loop": LoopConfig}
+    split = {part: {key: flat[key] for key in kind.field_types()} for part, kind in parts.items()}
+    assert {**split["algorithm"], **split["loop"]} == flat, "no field is lost in the split"
+    written = dict(saved, config=split)
     assert json.loads(json.dumps(record.to_dict())) == written, "what it reads it writes back, key for key"
     assert RunRecord.from_dict(record.to_dict()) == record
 
@@ -41,8 +46,8 @@ def test_an_older_checkpoints_record_migrates_to_todays():
     old["algo"], old["config"]["bc_weight"] = "dh2", 100.0
     record = RunRecord.from_dict(old)
     assert record.algo == "dh2_bc" and record.overrides == {} and record.pending_test_row is None
-    assert record.config.pipelined is False, "a run saved before the pipelined loop was serial"
-    assert record.config.exploration == "gaussian" and record.demos_sha256 is None
+    assert record.config.loop.pipelined is False, "a run saved before the pipelined loop was serial"
+    assert record.config.algorithm.exploration == "gaussian" and record.demos_sha256 is None
 
 
 @pytest.mark.parametrize("missing", ["config", "history", "env_steps", "numpy_rng", "dimensions"])

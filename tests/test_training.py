@@ -7,8 +7,8 @@ import pytest
 
 from dh2_lite.cli.main import main as cli_main
 from dh2_lite.lessons.dqn import train_bit_flipping
-from dh2_lite.rl.config import preset
 from dh2_lite.run.request import TrainRequest
+from dh2_lite.run.settings import preset
 from dh2_lite.run.trained_policy import load_agent
 from dh2_lite.run.training import train
 
@@ -38,7 +38,7 @@ def test_ddpg_her_learns_fetch_reach():
     )
     assert result.stopped_because == "target success", [row["success_rate"] for row in result.history]
     env = make_env("FetchReach-v4")
-    untrained = DDPGAgent(env_dimensions(env), preset("fast"))
+    untrained = DDPGAgent(env_dimensions(env), preset("fast").algorithm)
     trained_success = evaluate(result.agent.act, env, 20, seed=5)["success_rate"]
     assert trained_success >= 0.8 > evaluate(untrained.act, env, 20, seed=5)["success_rate"] + 0.3
 
@@ -195,8 +195,9 @@ def test_set_overrides_a_field_and_the_checkpoint_records_it(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     _, metadata = load_checkpoint(out / "checkpoint.pt")
     assert metadata["overrides"] == {"her_k": 8.0, "hidden_sizes": [16, 16]}
-    assert metadata["config"]["her_k"] == 8.0 and metadata["config"]["hidden_sizes"] == [16, 16]
-    assert metadata["config"]["batch_size"] == preset("smoke").batch_size  # the rest is the preset's
+    algorithm = metadata["config"]["algorithm"]
+    assert algorithm["her_k"] == 8.0 and algorithm["hidden_sizes"] == [16, 16]
+    assert algorithm["batch_size"] == preset("smoke").algorithm.batch_size  # the rest is the preset's
 
 
 def test_resume_takes_the_newest_consistent_pair_when_the_checkpoint_is_newer(tmp_path, capfd):

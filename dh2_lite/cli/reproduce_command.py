@@ -46,7 +46,8 @@ def _budgets(items: list[str]) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dh2_lite.rl.config import ALGORITHMS, PRESETS
+    from dh2_lite.rl.config import ALGORITHMS
+    from dh2_lite.run.settings import PRESETS
 
     for task in args.tasks:
         check_choice("task", task, FETCH_ENV_IDS)

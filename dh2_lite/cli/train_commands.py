@@ -12,10 +12,11 @@ from dh2_lite.checks import (
     path_argument,
 )
 from dh2_lite.json_output import to_json
-from dh2_lite.rl.config import ALGORITHMS, PRESETS
+from dh2_lite.rl.config import ALGORITHMS
 from dh2_lite.run.folder_layout import checkpoint_file
 from dh2_lite.run.overrides import parse_overrides
 from dh2_lite.run.request import TrainRequest
+from dh2_lite.run.settings import PRESETS
 
 FRAME_SIZES = (16, 2048)
 """``render --size``: smaller shows nothing; larger exceeds what an offscreen OpenGL buffer reliably holds."""

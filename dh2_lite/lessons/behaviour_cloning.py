@@ -31,9 +31,9 @@ import torch
 from dh2_lite.progress import progress_bar
 from dh2_lite.rl import losses
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import TrainConfig
 from dh2_lite.rl.her import HerSampler
 from dh2_lite.run.collection import EVAL_SEED
+from dh2_lite.run.settings import TrainConfig
 from dh2_lite.run.training import TrainResult
 from dh2_lite.tasks.envs import env_dimensions, make_task_env
 from dh2_lite.tasks.evaluation import evaluate
@@ -55,8 +55,9 @@ def train_behaviour_cloning(
     """Clone ``demos`` (a ``Demonstrations`` of ``env_id``) into a fresh actor.
 
     Args:
-        config: the network (``hidden_sizes``, ``batch_norm``), ``actor_lr``, ``batch_size``
-            and ``eval_episodes`` are read; nothing else.
+        config: the algorithm's network (``hidden_sizes``, ``batch_norm``), ``actor_lr`` and
+            ``batch_size``, and the loop's ``eval_episodes`` and ``torch_threads`` are read;
+            nothing else.
         updates: gradient steps in all.
         eval_every: gradient steps between tests of the policy (and one before any).
         bc_loss: the cloning loss, exercise 4.3's signature (a student's, or the library's).
@@ -68,10 +69,10 @@ def train_behaviour_cloning(
     """
     if updates < 1 or eval_every < 1:
         raise ValueError(f"updates and eval_every must be at least 1, got {updates} and {eval_every}")
-    with seeded_torch(seed, config.torch_threads):
+    with seeded_torch(seed, config.loop.torch_threads):
         rng = np.random.default_rng(seed)
         env = make_task_env(env_id)
-        agent = DDPGAgent(env_dimensions(env), config)
+        agent = DDPGAgent(env_dimensions(env), config.algorithm)
         episodes = demos.episodes()
         agent.update_normalizers(episodes)
         sampler = HerSampler(
@@ -82,7 +83,7 @@ def train_behaviour_cloning(
         start, recent = time.perf_counter(), list[float]()
 
         def test(done: int) -> None:
-            success = evaluate(agent.act, env, config.eval_episodes, EVAL_SEED)["success_rate"]
+            success = evaluate(agent.act, env, config.loop.eval_episodes, EVAL_SEED)["success_rate"]
             loss = float(np.mean(recent)) if recent else float("nan")
             history.append(
                 {
@@ -98,7 +99,7 @@ def train_behaviour_cloning(
 
         test(0)
         for done in range(1, updates + 1):
-            batch = sampler.sample(episodes, demos.num_episodes, config.batch_size, rng)
+            batch = sampler.sample(episodes, demos.num_episodes, config.algorithm.batch_size, rng)
             agent.actor.train()
             x = agent.network_input(batch["observation"], batch["goal"])
             action = torch.as_tensor(batch["action"], dtype=torch.float32, device=agent.device)

@@ -32,7 +32,7 @@ import torch
 
 from dh2_lite.rl import losses
 from dh2_lite.rl.collectives import SINGLE, Collectives
-from dh2_lite.rl.config import TrainConfig
+from dh2_lite.rl.config import AlgorithmConfig
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.function_types import (
     BcLoss,
@@ -76,7 +76,8 @@ class DDPGAgent:
 
     Args:
         dimensions: sizes of observations, goals and actions.
-        config: hyperparameters (``dh2_lite.rl.config``).
+        config: the algorithm's hyperparameters (``dh2_lite.rl.config``); the loop's are not the
+            agent's (``run.loop_config``).
         device: ``"cpu"`` or ``"cuda"``.
         functions: the graded functions the update calls (``AgentFunctions``);
             a notebook passes a student's implementation here.
@@ -91,7 +92,7 @@ class DDPGAgent:
     def __init__(
         self,
         dimensions: EnvDimensions,
-        config: TrainConfig,
+        config: AlgorithmConfig,
         device: str = "cpu",
         functions: AgentFunctions | None = None,
         workers: Collectives = SINGLE,

@@ -50,10 +50,10 @@ from dh2_lite import atomic_files
 from dh2_lite.checks import check_regular_file
 from dh2_lite.errors import UserError, first_line
 from dh2_lite.json_output import to_json
-from dh2_lite.rl.config import TrainConfig
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.replay_buffer import EPISODE_KEYS
 from dh2_lite.rl.tensor_dicts import arrays_to_tensors, tensors_to_arrays
+from dh2_lite.run.settings import TrainConfig
 from dh2_lite.tasks.envs import check_env_id
 
 CHECKPOINT_VERSION = 1
@@ -187,7 +187,8 @@ def check_run_description(
 
     A few edited bytes must not cost gigabytes: ``BitFlipping-400000000`` as the task, a width
     of 8,000 or a negative one (``TrainConfig.validate``), a size of 10⁷ are each refused in one
-    line naming ``path``. Returns the dimensions and the config, ready to build an agent from.
+    line naming ``path``. Returns the dimensions and the config (an agent is built from its
+    ``algorithm``), in either form ``TrainConfig.from_dict`` reads.
     """
     try:
         if not isinstance(env_id, str):
@@ -306,7 +307,7 @@ def check_buffer_slots(buffer_state: dict, metadata: dict | None, path: Path) ->
     if metadata is None:
         return
     config = TrainConfig.from_dict(metadata["config"])  # checked by _metadata
-    capacity = max(1, config.buffer_size // metadata["dimensions"]["horizon"])
+    capacity = max(1, config.algorithm.buffer_size // metadata["dimensions"]["horizon"])
     if count > capacity:
         raise UserError(f"{path} holds {count} episodes, more than its capacity of {capacity}; {advice}")
     if next_slot >= capacity or (count < capacity and next_slot != count):

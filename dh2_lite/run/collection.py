@@ -2,7 +2,7 @@
 
 ``TrainingRun`` keeps the buffers, the agent and the counters; a *collection*
 plays what it needs and hands it over. Two kinds, chosen once when a run is
-built (``TrainingRun._collection``, by ``TrainConfig.pipelined``):
+built (``TrainingRun._collection``, by ``LoopConfig.pipelined``):
 
 ==========================  ============================================================
 ``InProcessCollection``     the serial loop: each cycle's episodes are played here, by the
@@ -26,10 +26,11 @@ from typing import Protocol
 import numpy as np
 
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import TrainConfig
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.exploration import Exploration
 from dh2_lite.run.collector import Collector, play_cycle
+from dh2_lite.run.loop_config import LoopConfig
+from dh2_lite.run.settings import TrainConfig
 from dh2_lite.tasks.envs import make_task_env
 from dh2_lite.tasks.evaluation import evaluate, evaluate_unless_stopped
 
@@ -87,7 +88,7 @@ class InProcessCollection:
     """The serial loop's: episodes and tests played in this process, by the agent as it is now.
 
     Args:
-        env_id, config: the task and the settings (``episodes_per_cycle`` envs, ``eval_episodes``).
+        env_id, config: the task and the loop's settings (``episodes_per_cycle`` envs, ``eval_episodes``).
         exploration: the behaviour policy's noise (``rl.exploration``).
         rng: the run's generator (the episodes' seeds, the noise).
         stopped: whether a stop signal came; a test then ends at once, without its row. None: the
@@ -97,7 +98,7 @@ class InProcessCollection:
     def __init__(
         self,
         env_id: str,
-        config: TrainConfig,
+        config: LoopConfig,
         exploration: Exploration,
         rng: np.random.Generator,
         stopped: Callable[[], bool] | None,
@@ -141,7 +142,8 @@ class PipelinedCollection:
     """The pipelined loop's: a collector process plays one cycle ahead and runs the tests.
 
     Args:
-        env_id, dimensions, config, exploration: the task, its sizes, the settings, the noise.
+        env_id, dimensions, config, exploration: the task, its sizes, the settings (the loop's and the
+            algorithm's the collector's agent acts with), the noise.
         seed, rank: the collector's random streams (``[seed, rank, cycle, ...]``).
         steps_per_cycle: env steps one cycle adds to the run (every rank's).
         agent: the agent whose policy plays the first cycle asked for, unless ``in_flight`` says
@@ -168,7 +170,7 @@ class PipelinedCollection:
         stop_requested: Callable[[], bool] = lambda: False,
     ) -> None:
         self.exploration, self.steps_per_cycle = exploration, steps_per_cycle
-        self.eval_episodes = config.eval_episodes
+        self.eval_episodes = config.loop.eval_episodes
         self.collector = Collector(env_id, dimensions, config, exploration, seed, rank, stop_requested)
         policy, self.pending = in_flight
         self.asked_policy: dict = {}

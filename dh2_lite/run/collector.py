@@ -2,7 +2,7 @@
 
 On a 2-core laptop the serial loop leaves a core idle: it plays a cycle's
 episodes, then makes the cycle's updates, one after the other. With
-``TrainConfig.pipelined`` (the default) a collector process plays while the
+``LoopConfig.pipelined`` (the default) a collector process plays while the
 learner learns. One cycle c, seen from both processes::
 
     learner    | wait for E_c | store E_c, send S_(c-1) | updates of cycle c ............ |
@@ -65,10 +65,10 @@ import torch
 
 from dh2_lite.errors import UserError, first_line
 from dh2_lite.rl.agent import DDPGAgent
-from dh2_lite.rl.config import TrainConfig
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.exploration import Exploration
 from dh2_lite.rl.tensor_dicts import arrays_to_tensors
+from dh2_lite.run.settings import TrainConfig
 from dh2_lite.tasks.evaluation import evaluation_summary
 from dh2_lite.tasks.rollouts import Episode, collect_episodes, run_episode
 
@@ -176,7 +176,7 @@ class Collector:
     """The learner's handle on its collector process: ask for episodes and tests, wait for them.
 
     Args:
-        env_id: the task; the collector makes ``config.episodes_per_cycle`` envs of it, and one
+        env_id: the task; the collector makes ``config.loop.episodes_per_cycle`` envs of it, and one
             more for the tests when the first test is asked for.
         dimensions, config: the run's sizes and settings (the agent the collector acts with).
         exploration: the run's (``rl.exploration``), a frozen value sent to the process as it is.
@@ -317,9 +317,9 @@ def _serve_requests(connection: Connection, task: _CollectorTask) -> None:
     env_id, dimensions, config, exploration = task.env_id, task.dimensions, task.config, task.exploration
     seed, rank = task.seed, task.rank
 
-    envs = [make_task_env(env_id) for _ in range(config.episodes_per_cycle)]
-    collecting = DDPGAgent(dimensions, config, learns=False)
-    testing = DDPGAgent(dimensions, config, learns=False)
+    envs = [make_task_env(env_id) for _ in range(config.loop.episodes_per_cycle)]
+    collecting = DDPGAgent(dimensions, config.algorithm, learns=False)
+    testing = DDPGAgent(dimensions, config.algorithm, learns=False)
     test_env: gymnasium.Env | None = None
     tests: deque[_Evaluation] = deque()
     while True:

@@ -255,7 +255,7 @@ def launch_local(workers: int, argv: list[str]) -> int:
         monitor_interval=0.5,
     )
     environment_before = {name: os.environ.get(name) for name in ("OMP_NUM_THREADS", WORKERS_VARIABLE)}
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # each rank uses one core (TrainConfig.torch_threads)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # each rank uses one core (LoopConfig.torch_threads)
     os.environ[WORKERS_VARIABLE] = str(workers)
     try:
         elastic_launch(config, sys.executable)("-m", "dh2_lite", *argv)

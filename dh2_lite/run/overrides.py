@@ -1,25 +1,25 @@
-"""Settings from text: ``train --set FIELD=VALUE`` (and the benches' ``--set``) as typed
-``TrainConfig`` fields, and a config with them applied and checked.
+"""Settings from text: ``train --set FIELD=VALUE`` (and the benches' ``--set``) as typed fields, and
+a ``TrainConfig`` with them applied and checked.
+
+Each part reads its own fields (``AlgorithmConfig.from_text``, ``LoopConfig.from_text``); this module
+finds the part by the field's name (``run.settings.owner_of``: names are unique across the parts),
+so ``--set her_k=8`` and ``--set pipelined=false`` are written alike::
 
     config = apply_overrides(preset("fast"), parse_overrides(["her_k=8", "hidden_sizes=256,256"]))
 """
 
 from __future__ import annotations
 
-import dataclasses
-import typing
 from typing import Any
 
 from dh2_lite.errors import UserError
-from dh2_lite.rl.config import TrainConfig
+from dh2_lite.run.settings import PARTS, TrainConfig, owner_of
 
 
 def field_types() -> dict[str, type]:
-    """Each ``TrainConfig`` field's type: int, float, bool, str, or tuple (of ints)."""
-    hints = typing.get_type_hints(TrainConfig)
+    """Each setting's type, the algorithm's fields first: int, float, bool, str, or tuple (of ints)."""
     return {
-        field.name: typing.get_origin(hints[field.name]) or hints[field.name]
-        for field in dataclasses.fields(TrainConfig)
+        name: kind for settings_class in PARTS.values() for name, kind in settings_class.field_types().items()
     }
 
 
@@ -38,52 +38,33 @@ def _valid_fields() -> str:
     return ", ".join(f"{name} ({kind.__name__})" for name, kind in field_types().items())
 
 
-def _parse_value(kind: type, text: str) -> object:
-    """``text`` as a value of ``kind``; ValueError if it is not one."""
-    text = text.strip()
-    if kind is bool:
-        words = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
-        if text.lower() not in words:
-            raise ValueError("expected true or false")
-        return words[text.lower()]
-    if kind is int:
-        number = float(text.replace("_", ""))
-        if not number.is_integer():
-            raise ValueError("expected a whole number")
-        return int(number)
-    if kind is float:
-        return float(text)
-    if kind is tuple:
-        widths = [part for part in text.strip("()[] ").replace("x", ",").split(",") if part.strip()]
-        return tuple(int(part) for part in widths)
-    return text
-
-
 def parse_overrides(items: list[str]) -> dict[str, object]:
     """``["FIELD=VALUE", ...]`` (``train --set``) as typed values, e.g. ``{"her_k": 8.0}``.
 
     Booleans are true/false, tuples of widths ``256,256,256``. Raises UserError, in
     one line listing the valid fields, for an unknown field or a value of the wrong type.
     """
-    types = field_types()
     overrides: dict[str, object] = {}
     for item in items:
         name, equals, text = item.partition("=")
         name = name.strip()
-        if not equals or name not in types:
+        part = owner_of(name)
+        if not equals or part is None:
             raise _unknown_field(name, f"--set {item!r}")
+        settings_class = PARTS[part]
         try:
-            overrides[name] = _parse_value(types[name], text)
+            overrides[name] = settings_class.from_text(name, text)
         except ValueError as error:
+            kind = settings_class.field_types()[name]
             raise UserError(
-                f"--set {item!r}: {text.strip()!r} is not a valid {types[name].__name__} ({error}); "
+                f"--set {item!r}: {text.strip()!r} is not a valid {kind.__name__} ({error}); "
                 f"the fields are: {_valid_fields()}"
             ) from None
     return overrides
 
 
 def apply_overrides(config: TrainConfig, overrides: dict[str, object]) -> TrainConfig:
-    """``config`` with ``overrides`` replaced, checked with ``validate``."""
+    """``config`` with ``overrides`` replaced, each in the part that owns it, checked with ``validate``."""
     types = field_types()
     for name in overrides:
         if name not in types:
@@ -92,6 +73,6 @@ def apply_overrides(config: TrainConfig, overrides: dict[str, object]) -> TrainC
         name: tuple(value) if types[name] is tuple else value  # type: ignore[arg-type]
         for name, value in overrides.items()
     }
-    changed = dataclasses.replace(config, **typed)
+    changed = config.replace(**typed)
     changed.validate()
     return changed

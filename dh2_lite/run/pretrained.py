@@ -11,7 +11,10 @@ Each policy is two files, side by side:
 * ``pretrained/<env_id>-<algo>.json``: what the policy is (env, algo, preset,
   seed, the training config), how it was made (env steps, wall time, the
   command that reproduces it) and how good it was (the success rate measured
-  on fresh episodes with these very float16 weights).
+  on fresh episodes with these very float16 weights). Its ``config`` is
+  ``run.settings.TrainConfig``'s dict (the algorithm's settings, which the
+  policy is built from, and the loop's it was trained with); the policies
+  shipped before the settings were split keep one flat dict, which loads too.
 
 ``load_policy`` checks both files and says in one line, naming the file, what
 is wrong with a damaged or hand-edited one.
@@ -32,6 +35,7 @@ from dh2_lite.json_output import to_json
 from dh2_lite.rl.agent import DDPGAgent
 from dh2_lite.rl.config import algorithm_of
 from dh2_lite.run.checkpoint import check_finite, check_run_description
+from dh2_lite.run.settings import TrainConfig
 from dh2_lite.shipped_files import POLICY_FOLDER, shipped_root
 
 FORMAT_VERSION = 1
@@ -85,7 +89,9 @@ def export_policy(agent: DDPGAgent, metadata: dict, path: str | os.PathLike) -> 
 
     ``metadata`` gives the descriptive fields of ``REQUIRED_FIELDS`` (env_id,
     algo, preset, seed, env_steps, wall_seconds, success_rate,
-    success_episodes, command); the rest is taken from the agent.
+    success_episodes, command) and, optionally, the run's ``config`` (a checkpoint's, either
+    form), whose loop settings the JSON records; the rest is taken from the agent, the
+    algorithm's settings among it.
     """
     from safetensors.torch import save
 
@@ -104,7 +110,7 @@ def export_policy(agent: DDPGAgent, metadata: dict, path: str | os.PathLike) -> 
         "format_version": FORMAT_VERSION,
         **{key: metadata[key] for key in REQUIRED_FIELDS if key in metadata},
         **{key: metadata[key] for key in RANGE_FIELDS if key in metadata},
-        "config": agent.config.to_dict(),
+        "config": _policy_settings(agent, metadata.get("config")),
         "dimensions": vars(agent.dimensions),
         "normalizer_counts": counts,
     }
@@ -116,6 +122,14 @@ def export_policy(agent: DDPGAgent, metadata: dict, path: str | os.PathLike) -> 
     )
     atomic_write_bytes(json_path, (to_json(description, indent=1) + "\n").encode())
     return json_path
+
+
+def _policy_settings(agent: DDPGAgent, run_config: dict | None) -> dict:
+    """The ``config`` a policy's JSON keeps: the agent's algorithm settings, with the loop's of the run
+    that trained it when ``run_config`` (its saved settings) is given; the algorithm's alone if not."""
+    if run_config is None:
+        return {"algorithm": agent.config.to_dict()}
+    return TrainConfig(agent.config, TrainConfig.from_dict(run_config).loop).to_dict()
 
 
 def read_description(json_path: Path) -> dict:
@@ -179,7 +193,7 @@ def load_policy(path: str | os.PathLike, device: str = "cpu") -> tuple[DDPGAgent
         raise UserError(f"{weights_path} is not a readable safetensors file ({error}); restore it") from None
     check_finite(tensors, weights_path, RESTORE)
     try:
-        agent = DDPGAgent(dimensions, config, device, learns=False)  # to play: no optimizers
+        agent = DDPGAgent(dimensions, config.algorithm, device, learns=False)  # to play: no optimizers
     except (TypeError, ValueError) as error:
         raise UserError(f"{json_path}: its config or dimensions do not fit ({error}); restore it") from None
     try:

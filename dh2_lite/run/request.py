@@ -23,14 +23,9 @@ from typing import TYPE_CHECKING, Any
 from dh2_lite.checks import check_at_least, check_fraction, check_positive, check_seed
 from dh2_lite.choices import check_choice
 from dh2_lite.errors import UserError
-from dh2_lite.rl.config import (
-    ALGORITHMS,
-    DEMONSTRATION_ALGORITHMS,
-    TrainConfig,
-    preset,
-    settings_for,
-)
+from dh2_lite.rl.config import ALGORITHMS, DEMONSTRATION_ALGORITHMS, settings_for
 from dh2_lite.run.overrides import apply_overrides
+from dh2_lite.run.settings import TrainConfig, preset
 from dh2_lite.tasks.envs import check_env_id
 
 if TYPE_CHECKING:
@@ -63,7 +58,7 @@ class TrainRequest:
     """One training run: which task and method, which settings, how long, where to.
 
     The budgets count the whole run, resumes included; the run stops at
-    whichever comes first. Settings are a preset (``rl.config.PRESETS``) and
+    whichever comes first. Settings are a preset (``run.settings.PRESETS``) and
     the fields it changes (``overrides``, as ``train --set`` gives them).
     """
 
@@ -113,7 +108,8 @@ class TrainRequest:
     def config(self) -> TrainConfig:
         """The preset with the overrides applied, checked (``TrainConfig.validate``), as ``algo``
         trains with it (``rl.config.settings_for``: ``dh2`` clones nothing)."""
-        return settings_for(self.algo, apply_overrides(preset(self.preset), dict(self.overrides)))
+        settings = apply_overrides(preset(self.preset), dict(self.overrides))
+        return dataclasses.replace(settings, algorithm=settings_for(self.algo, settings.algorithm))
 
     @property
     def device_name(self) -> str:
@@ -231,7 +227,7 @@ def _check_device(device: str | None) -> None:
 def check_confirmable(confirm_episodes: int | None, settings: TrainConfig) -> None:
     """Refuse a confirmation test with the pipelined loop, whose policy has moved on when a test
     comes back: a fresh run's settings are checked in ``check``, a resumed run's once they are read."""
-    if confirm_episodes is not None and settings.pipelined:
+    if confirm_episodes is not None and settings.loop.pipelined:
         raise UserError(
             "[[confirm_episodes]] tests the policy that reached the target, which the pipelined "
             "loop has moved past when its test comes back: add the override pipelined=false"

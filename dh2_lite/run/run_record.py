@@ -5,8 +5,10 @@ and a resumed run reads one back (``from_dict``), so the fields a run saves and 
 reads are one list, with their types, instead of string keys spelt in several modules.
 ``from_dict`` is also the migration: a checkpoint written by an older dh2_lite (no
 ``pending_test_row``, no ``overrides``, no ``request``, an algorithm under its old name, a
-config without today's newer fields) reads as today's record; ``tests/fixtures`` keeps the
-record of a run written on 22 December 2026, which every later version must still read.
+config without today's newer fields, or one flat config from before the settings were split in
+two: ``run.settings.TrainConfig.from_dict``) reads as today's record; ``tests/fixtures`` keeps the
+record of a run written on 22 December 2026, and a whole run of that day, which every later version
+must still read.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from dh2_lite.rl.config import TrainConfig, algorithm_of
+from dh2_lite.rl.config import algorithm_of
 from dh2_lite.rl.dimensions import EnvDimensions
+from dh2_lite.run.settings import TrainConfig
 
 
 @dataclass(frozen=True)
@@ -27,7 +30,8 @@ class RunRecord:
     """Today's name of the method (``rl.config.ALGORITHMS``), older names migrated."""
     seed: int
     config: TrainConfig
-    """The settings the run trains with; on resume these win over the request's preset."""
+    """The settings the run trains with, the algorithm's and the loop's; on resume these win over the
+    request's preset."""
     dimensions: EnvDimensions
     history: list[dict]
     """One row per test, as ``metrics.jsonl`` holds them."""

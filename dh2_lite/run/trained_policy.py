@@ -35,7 +35,7 @@ def load_agent(path: str | Path, device: str = "cpu") -> tuple[DDPGAgent, dict]:
         metadata["env_id"], metadata["dimensions"], metadata["config"], Path(path)
     )
     try:
-        agent = DDPGAgent(dimensions, config, device, learns=False)  # to play: no optimizers
+        agent = DDPGAgent(dimensions, config.algorithm, device, learns=False)  # to play: no optimizers
         agent.load_state_dict(state)
         metadata["algo"] = algorithm_of(metadata["algo"], metadata["config"])  # older names, today's
     except (KeyError, RuntimeError, TypeError, ValueError, AttributeError) as error:

@@ -13,7 +13,7 @@ When it saves (a run's folder, ``request.out_dir``):
 * both, on SIGINT or SIGTERM: the loop finishes the update it is in, saves,
   and raises ``TrainingInterrupted`` (``run.interrupts``).
 
-With ``TrainConfig.pipelined`` (the default) a collector process plays the
+With ``LoopConfig.pipelined`` (the default) a collector process plays the
 episodes and the tests (``run.collector``); ``train`` stops it whatever
 happens, and a collector that dies ends the run with one line, after saving.
 
@@ -94,7 +94,7 @@ def train(
             if lock is not None:
                 lock.remove_if_unused()
             raise
-        stack.enter_context(torch_threads(run.config.torch_threads))  # a resumed run's own, as saved
+        stack.enter_context(torch_threads(run.config.loop.torch_threads))  # a resumed run's own, as saved
         stack.callback(run.close)  # the collector process ends with the run, whatever happens
         try:
             result = _train_loop(run, folder, progress)

@@ -3,13 +3,13 @@
 One *cycle* collects ``episodes_per_cycle`` episodes (one per environment,
 stepped side by side so the actor runs on a batch), stores them, and makes
 ``updates_per_cycle`` gradient updates (N times that on each of N workers:
-``TrainConfig.updates_times_workers``). An *epoch* is ``cycles_per_epoch``
+``LoopConfig.updates_times_workers``). An *epoch* is ``cycles_per_epoch``
 cycles and then a test of the deterministic policy on ``eval_episodes``
 fixed episodes (seeds ``EVAL_SEED`` + i), which gives one logged row.
 ``run.training.train`` drives the epochs; a notebook can too.
 
 Where the episodes are played is a part of its own (``run.collection``):
-here, or, with ``TrainConfig.pipelined`` (the default), in a collector
+here, or, with ``LoopConfig.pipelined`` (the default), in a collector
 process one cycle ahead while this one makes the updates. Which batches the
 updates learn from is another (``rl.batch_sources``). The learning itself
 (HER sampling, the demonstration mix, the losses, with a student's
@@ -95,6 +95,7 @@ class TrainingRun:
             self.config = config = request.config()
             self.overrides = dict(request.overrides)
         check_confirmable(request.confirm_episodes, config)
+        algorithm = config.algorithm  # what the agent, its batches and its exploration read
 
         # Each rank its own stream of episodes; rank 0's is a single process's, so --workers 1 is unchanged.
         seed = request.seed
@@ -102,11 +103,11 @@ class TrainingRun:
         task_env = make_task_env(request.env_id)
         self.dimensions = dims = env_dimensions(task_env)
         reward_function = task_env.unwrapped.compute_reward
-        self.exploration = config.make_exploration()
-        her_k = 0.0 if request.algo == "ddpg" else config.her_k
-        sampler = HerSampler(reward_function, config.her_strategy, her_k, functions.her)
+        self.exploration = algorithm.make_exploration()
+        her_k = 0.0 if request.algo == "ddpg" else algorithm.her_k
+        sampler = HerSampler(reward_function, algorithm.her_strategy, her_k, functions.her)
         self.buffer = EpisodeReplayBuffer(
-            config.buffer_size, dims.observation_dim, dims.goal_dim, dims.action_dim, dims.horizon, sampler
+            algorithm.buffer_size, dims.observation_dim, dims.goal_dim, dims.action_dim, dims.horizon, sampler
         )
         self.demo_buffer: DemoBuffer | None = None
         if request.algo in DEMONSTRATION_ALGORITHMS:
@@ -119,18 +120,18 @@ class TrainingRun:
                     "pass the request through TrainRequest.check"
                 )
             check_dimensions(demos, dims, where=f"the demonstrations of {demos.env_id}")
-            demo_k = config.her_k if config.demo_her else 0.0
-            demo_sampler = HerSampler(reward_function, config.her_strategy, demo_k, functions.her)
+            demo_k = algorithm.her_k if algorithm.demo_her else 0.0
+            demo_sampler = HerSampler(reward_function, algorithm.her_strategy, demo_k, functions.her)
             self.demo_buffer = DemoBuffer(demos.episodes(), demo_sampler)
-        self.agent = DDPGAgent(dims, config, request.device_name, functions.agent, workers)
+        self.agent = DDPGAgent(dims, algorithm, request.device_name, functions.agent, workers)
         parts = SourceParts(
-            self.buffer, self.demo_buffer, config, functions.mix_batches, functions.priority, self.agent
+            self.buffer, self.demo_buffer, algorithm, functions.mix_batches, functions.priority, self.agent
         )
         self.batches: BatchSource = make_batch_source(parts)  # rl.batch_sources, by demo_sampling
 
         self.history: list[dict] = []
         self.env_steps = self.episodes = 0
-        self.epsilon = config.random_eps_start
+        self.epsilon = algorithm.random_eps_start
         self.wall_seconds_before = 0.0  # time spent before a resume
         in_flight: tuple[dict | None, tuple[dict, dict] | None] = (None, None)
         if saved is not None:
@@ -142,12 +143,12 @@ class TrainingRun:
         self.started = time.perf_counter()
 
     def _collection(self, in_flight: tuple[dict | None, tuple[dict, dict] | None]) -> Collection:
-        """Here (serial), or a collector process one cycle ahead (``TrainConfig.pipelined``)."""
+        """Here (serial), or a collector process one cycle ahead (``LoopConfig.pipelined``)."""
         config, request, workers = self.config, self.request, self.workers
-        if not config.pipelined:
+        if not config.loop.pipelined:
             # A signal during a long test stops a single process at once; ranks stop together.
             stopped = (lambda: self.stop.requested) if workers.world_size == 1 else None
-            return InProcessCollection(request.env_id, config, self.exploration, self.rng, stopped)
+            return InProcessCollection(request.env_id, config.loop, self.exploration, self.rng, stopped)
         return PipelinedCollection(
             request.env_id,
             self.dimensions,
@@ -167,12 +168,12 @@ class TrainingRun:
     @property
     def _steps_per_cycle(self) -> int:
         """Env steps one cycle adds to the run: every rank's."""
-        return self.workers.world_size * self.config.episodes_per_cycle * self.dimensions.horizon
+        return self.workers.world_size * self.config.loop.episodes_per_cycle * self.dimensions.horizon
 
     @property
     def _cycle(self) -> int:
         """The number of the next cycle (0 for the first)."""
-        return self.episodes // (self.workers.world_size * self.config.episodes_per_cycle)
+        return self.episodes // (self.workers.world_size * self.config.loop.episodes_per_cycle)
 
     def close(self) -> None:
         """Stop the collector process, if there is one (``train`` always does). Safe to call twice."""
@@ -228,14 +229,14 @@ class TrainingRun:
 
         Once ``self.stop`` is set the remaining updates are skipped (the one in progress finishes).
         """
-        config = self.config
+        loop = self.config.loop
         episodes, success, self.epsilon = self.collection.cycle(self.agent, self.env_steps, self._cycle)
         self.buffer.add_episodes(episodes)
         self.agent.update_normalizers(episodes)
         # env_steps and episodes count every rank's: the run's, not this process's.
         self.env_steps += self._steps_per_cycle
-        self.episodes += self.workers.world_size * config.episodes_per_cycle
-        for _ in range(config.updates_per_rank_cycle(self.workers.world_size)):
+        self.episodes += self.workers.world_size * loop.episodes_per_cycle
+        for _ in range(loop.updates_per_rank_cycle(self.workers.world_size)):
             if self.workers.world_size == 1 and self.stop.requested:
                 break  # (ranks stop together, at the end of a cycle: see stop_requested)
             batch = self.batches.sample(self.rng, self.agent.updates)
@@ -252,7 +253,7 @@ class TrainingRun:
         """
         logs: list[dict] = []
         successes = []
-        for _ in range(self.config.cycles_per_epoch):
+        for _ in range(self.config.loop.cycles_per_epoch):
             successes.append(self.run_cycle(logs))
             if self.stop_requested():
                 return None
@@ -271,7 +272,7 @@ class TrainingRun:
         averaged = ["mean_q", "critic_loss", "actor_loss", "bc_loss"]
         if self.demo_buffer is not None:  # the share of demonstration rows the critic rates above μ
             averaged.append("q_filter_share")
-            if self.config.bc_weight_half_life > 0:  # the falling cloning weight λ, averaged too
+            if self.config.algorithm.bc_weight_half_life > 0:  # the falling cloning weight λ, averaged too
                 averaged.append("bc_weight")
         for key in averaged:
             row[key] = float(np.mean([log[key] for log in logs])) if logs else math.nan
@@ -341,7 +342,7 @@ class TrainingRun:
             self.agent.load_state_dict(agent_state)
             torch.set_rng_state(agent_state["torch_rng"])
             self.rng.bit_generator.state = record.numpy_rng
-            if self.config.pipelined:  # rank 0 alone tests
+            if self.config.loop.pipelined:  # rank 0 alone tests
                 pending = record.pending_test_row
                 in_flight = restored_in_flight(agent_state, pending, self.agent, self.workers.is_main)
             if saved.buffer_state is not None:

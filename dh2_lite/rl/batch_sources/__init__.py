@@ -10,7 +10,7 @@ only asks and answers::
     source.after_update(batch, result["td_errors"])           # after it
 
 A run without demonstrations learns from ``AgentBatches`` (DDPG, DDPG + HER). A run with them
-mixes them in as its ``TrainConfig.demo_sampling`` names, a key of ``DEMO_SAMPLINGS``:
+mixes them in as its ``AlgorithmConfig.demo_sampling`` names, a key of ``DEMO_SAMPLINGS``:
 
 ===============  ===========================  ==================================================
 ``uniform``      ``DemoMixBatches``           a fixed number of demonstration rows per batch,
@@ -40,7 +40,7 @@ DEMO_SAMPLINGS: dict[str, Callable[[SourceParts], BatchSource]] = {
     "prioritized": PrioritizedDemoBatches.from_parts,
     "ddpgfd": DDPGfDBatches.from_parts,
 }
-"""``TrainConfig.demo_sampling`` → the scheme's ``from_parts``."""
+"""``AlgorithmConfig.demo_sampling`` → the scheme's ``from_parts``."""
 
 
 def make_batch_source(parts: SourceParts) -> BatchSource:

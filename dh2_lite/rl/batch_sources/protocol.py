@@ -65,7 +65,7 @@ class BatchSource(Protocol):
 
 
 class SourceSettings(Protocol):
-    """The settings a scheme reads (``rl.config.TrainConfig`` has them all)."""
+    """The settings a scheme reads (``rl.config.AlgorithmConfig`` has them all)."""
 
     @property
     def batch_size(self) -> int: ...

@@ -3,7 +3,7 @@
 An *exploration* turns the actor's deterministic actions μ(s, g) into the
 actions the episodes are played with. Every kind follows the small protocol of
 ``protocol.Exploration`` (``epsilon`` at a step count, ``reset`` at the start of
-the episodes, ``act``), is built once from the settings (``TrainConfig.make_exploration``)
+the episodes, ``act``), is built once from the settings (``AlgorithmConfig.make_exploration``)
 and is a plain frozen value, so it travels to the collector process as it is.
 
 ========================  =====================================================
@@ -26,12 +26,12 @@ EXPLORATIONS: dict[str, type] = {
     "gaussian": GaussianExploration,
     "ornstein_uhlenbeck": OrnsteinUhlenbeckExploration,
 }
-"""``TrainConfig.exploration`` → its class, made as ``cls(noise_scale, schedule=...)``."""
+"""``AlgorithmConfig.exploration`` → its class, made as ``cls(noise_scale, schedule=...)``."""
 
 
 def make_exploration(name: str, noise_scale: float, schedule: EpsilonSchedule) -> Exploration:
     """The exploration called ``name`` (a key of ``EXPLORATIONS``), with its noise's scale (the
-    Gaussian's std, or the Ornstein–Uhlenbeck σ) and its ε schedule. ``TrainConfig.make_exploration``
+    Gaussian's std, or the Ornstein–Uhlenbeck σ) and its ε schedule. ``AlgorithmConfig.make_exploration``
     calls it with a run's settings."""
     return EXPLORATIONS[name](noise_scale, schedule=schedule)
 
