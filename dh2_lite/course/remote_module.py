@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from dh2_lite.course import wire_format
+from dh2_lite.course.remote_gradient import FromWorker
 from dh2_lite.course.submission_worker import (
     PRELOAD_TORCH_ENV,
     CallbackStub,
@@ -336,7 +337,7 @@ class WorkerProcess:
                 return tensor
             if not leaves:
                 return tensor.requires_grad_(True)
-            return _FromWorker.apply(self, value.gradient_handle, tensor, *leaves)
+            return FromWorker.apply(self, value.gradient_handle, tensor, *leaves)
         return _rebuilt(value, lambda x: self._joined(x, leaves))
 
     def gradient(self, handle: int, upstream: Any) -> list:
@@ -364,39 +365,3 @@ class WorkerProcess:
                 stream.close()
             except OSError:
                 pass
-
-
-def _from_worker_function():
-    import torch
-
-    class FromWorker(torch.autograd.Function):
-        """A result computed in the worker, as a node of the test's graph: its backward asks the
-        worker for the gradient of the call's inputs that require grad."""
-
-        @staticmethod
-        def forward(ctx, worker, handle, value, *leaves):
-            ctx.worker, ctx.handle, ctx.count = worker, handle, len(leaves)
-            return value.clone()
-
-        @staticmethod
-        def backward(ctx, upstream):
-            grads = ctx.worker.gradient(ctx.handle, upstream)
-            if len(grads) != ctx.count:
-                raise WorkerGone("the submission's process sent gradients of other inputs than it was given")
-            return (None, None, None, *grads)
-
-    return FromWorker
-
-
-class _LazyFunction:
-    """``torch.autograd.Function`` subclass built on first use: this module imports without torch."""
-
-    function: Any = None
-
-    def apply(self, *args: Any) -> Any:
-        if self.function is None:
-            self.function = _from_worker_function()
-        return self.function.apply(*args)
-
-
-_FromWorker = _LazyFunction()
