@@ -37,6 +37,7 @@ from __future__ import annotations
 import ctypes
 import importlib
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,7 @@ from typing import Any
 import pytest
 
 from dh2_lite.course import report_channel
-from dh2_lite.course.exercises import EXERCISES
+from dh2_lite.course.exercises import BY_MODULE, EXERCISES
 from dh2_lite.course.implementation import GRADED_FUNCTIONS, resolve_impl
 from dh2_lite.course.remote_module import RemoteModule, WorkerProcess
 from dh2_lite.errors import first_line
@@ -81,6 +82,10 @@ GRADER_HELPERS = "student_calls"
 """``tests/grading/student_calls.py``, through which the graders call a submission's functions (and
 turn its raw errors into messages): watched too, once the tests have imported it."""
 
+REWRAPPED = ("torch.manual_seed",)
+"""Functions torch itself replaces when ``torch._dynamo`` is first imported (an optimiser's first
+step imports it): not watched, rather than importing ``torch._dynamo`` (seconds) in every grading."""
+
 _SNAPSHOT: dict[str, int] = {}
 
 _os_write, _os_close = os.write, os.close  # a submission replacing os.write cannot touch the report
@@ -104,8 +109,6 @@ def function_snapshot() -> dict[str, int]:
     """
     torch = sys.modules.get("torch")
     names = [name for name in WATCHED_MODULES if torch is not None or name.split(".")[0] != "torch"]
-    if torch is not None:
-        import torch._dynamo  # noqa: F401  (on import it rewraps torch.manual_seed: settle that first)
     owners: list[tuple[str, object]] = [(name, importlib.import_module(name)) for name in names]
     if torch is not None:
         owners.append(("torch.Tensor", torch.Tensor))
@@ -121,7 +124,7 @@ def function_snapshot() -> dict[str, int]:
     snapshot = {}
     for owner_name, owner in owners:
         for name, value in list(vars(owner).items()):
-            if callable(value) and not name.startswith("__"):
+            if callable(value) and not name.startswith("__") and f"{owner_name}.{name}" not in REWRAPPED:
                 snapshot[f"{owner_name}.{name}"] = id(value)
                 code = getattr(value, "__code__", None)
                 if code is not None:  # a function kept, its code swapped
@@ -165,6 +168,8 @@ def pytest_configure(config) -> None:
             os.set_inheritable(int(number), False)  # not handed on to what a submission runs
             _not_dumpable()
         _STATE["check_reference"] = os.environ.pop(report_channel.CHECK_REFERENCE_ENV, "") == "1"
+        # ``grade`` names one exercise's test files: its worker starts while the tests are collected
+        _start_workers({m.group(1) for arg in config.args if (m := _EXERCISE_FILE.search(str(arg)))})
 
 
 def _not_dumpable() -> None:
@@ -210,7 +215,7 @@ def pytest_collection_finish(session) -> None:
     if _STATE["collected"]:  # registered twice under ``grade`` (conftest and -p): once is the record
         return
     _STATE["collected"] = True
-    _start_workers(session.items)
+    _start_workers({exercise for item in session.items if (exercise := _exercise_of(item)) is not None})
     if not _SNAPSHOT:  # the tests are imported, no submission is yet: what the tests use is original
         _SNAPSHOT.update(function_snapshot(), **_state_now())
     tests = []
@@ -308,6 +313,9 @@ def implementation_under_test(config) -> str:
     return config.getoption("--impl", None) or os.environ.get("DH2_IMPL") or "solutions"
 
 
+_EXERCISE_FILE = re.compile(r"test_(ex\d\d)_\w*\.py")
+"""A grading test file's name, and the exercise it grades."""
+
 _WORKERS: dict[str, WorkerProcess] = {}
 """One worker process per exercise module, reused from test to test while it stays in step."""
 
@@ -317,18 +325,17 @@ def _worker_for(module_name: str) -> WorkerProcess:
     if worker is None or not worker.in_step or worker.process.poll() is not None:
         if worker is not None:
             worker.close()
-        worker = _WORKERS[module_name] = WorkerProcess(preload_torch="torch" in sys.modules)
+        preload = BY_MODULE[module_name].uses_torch or "torch" in sys.modules
+        worker = _WORKERS[module_name] = WorkerProcess(preload_torch=preload)
     return worker
 
 
-def _start_workers(items) -> None:
-    """A worker for each exercise the session tests, started now, so that its imports (torch's,
-    where the tests use it) run beside the rest of this process's start, not in the first test."""
-    modules = {
-        exercise.module for exercise in EXERCISES for item in items if _exercise_of(item) == exercise.id
-    }
-    for module_name in sorted(modules):
-        _worker_for(module_name)
+def _start_workers(exercise_ids: set[str]) -> None:
+    """A worker for each of these exercises, started now, so that its imports (torch's, where the
+    exercise uses it) run beside the rest of this process's start, not in its first test."""
+    for exercise in EXERCISES:
+        if exercise.id in exercise_ids:
+            _worker_for(exercise.module)
 
 
 def _module_fixture(module_name: str):

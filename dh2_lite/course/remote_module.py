@@ -253,6 +253,8 @@ class WorkerProcess:
         )
         os.close(worker_reads)
         os.close(worker_writes)
+        self.scalar_gradients: dict[int, list] = {}
+        """Result handle → the gradients a scalar loss came with (``gradient``)."""
         self.requests = os.fdopen(grader_writes, "wb")
         self.replies = os.fdopen(grader_reads, "rb")
         self.in_step = True
@@ -301,6 +303,7 @@ class WorkerProcess:
 
     def load(self, module_name: str, impl: str, check_reference: bool, test: str, path: list[str]) -> None:
         """Load the student's module afresh in the worker; its import's error is raised here."""
+        self.scalar_gradients = {}  # the worker numbers a test's results afresh
         message = {"op": "load", "module": module_name, "impl": impl, "check_reference": check_reference}
         reply = self.request({**message, "test": test, "path": path})
         if not reply.get("loaded"):
@@ -327,7 +330,13 @@ class WorkerProcess:
         if "error" in reply:
             error = reply["error"]
             raise raised(error) if isinstance(error, wire_format.RemoteError) else WorkerGone(str(error))
-        return self._joined(reply.get("result"), leaves)
+        result, grads = reply.get("result"), reply.get("scalar_grads")
+        if isinstance(result, wire_format.TensorOnWire) and result.gradient_handle is not None:
+            if isinstance(grads, list) and len(grads) == len(leaves):
+                self.scalar_gradients[result.gradient_handle] = [
+                    None if g is None else from_wire(g).detach() for g in grads
+                ]
+        return self._joined(result, leaves)
 
     def _joined(self, value: Any, leaves: list) -> Any:
         """The result, its tensors that require grad joined to the test's graph through ``leaves``."""
@@ -341,6 +350,10 @@ class WorkerProcess:
         return _rebuilt(value, lambda x: self._joined(x, leaves))
 
     def gradient(self, handle: int, upstream: Any) -> list:
+        """The gradients of the call's inputs for ``upstream``: scaled from those a scalar loss came
+        with, else asked of the worker."""
+        if handle in self.scalar_gradients:
+            return [None if g is None else upstream.reshape(()) * g for g in self.scalar_gradients[handle]]
         reply = self.request({"op": "gradient", "handle": handle, "upstream": upstream.detach()})
         if "error" in reply:
             error = reply["error"]

@@ -220,6 +220,22 @@ def _is_data(value: Any, depth: int = 0) -> bool:
     return False
 
 
+def _scalar_gradients(result: Any, leaves: list) -> list | None:
+    """A scalar loss's gradients with respect to the inputs, sent with it: the grader's backward then
+    scales them by its upstream gradient instead of asking (a loss in a loop costs one round trip,
+    not two). ``None`` for anything else, or where the gradient cannot be taken here (the grader's
+    ``gradient`` request then raises the error where the test calls ``backward()``)."""
+    torch = sys.modules.get("torch")
+    if torch is None or not leaves or not isinstance(result, torch.Tensor):
+        return None
+    if not result.requires_grad or result.numel() != 1:
+        return None
+    try:
+        return list(torch.autograd.grad(result, leaves, retain_graph=True, allow_unused=True))
+    except RuntimeError:
+        return None
+
+
 class Worker:
     """Answers the grader's requests: load an exercise module, call its functions, give gradients."""
 
@@ -299,6 +315,8 @@ class Worker:
             self.results[number] = (tensor, leaves)
             return number
 
+        reply["scalar_grads"] = _scalar_gradients(reply.get("result"), leaves)
+
         try:
             self.send(reply, tensor_handle=handle)
         except wire_format.WireError as error:
@@ -306,6 +324,7 @@ class Worker:
             self.send({"error": shown, "states": None, "reference": reply["reference"]})
 
     def gradient(self, handle: int, upstream: Any) -> None:
+        """The ``gradient`` request: the call's inputs' gradients for ``upstream``."""
         import torch
 
         output, leaves = self.results[handle]
@@ -332,8 +351,7 @@ def main(request_fd: int, reply_fd: int) -> None:
     that the stubs the grader pickles find this module, not a second copy of it)."""
     global _WORKER
     if os.environ.pop(PRELOAD_TORCH_ENV, "") == "1":  # while the grader collects its tests
-        import torch
-        import torch._dynamo  # noqa: F401  (what an optimiser's first step would import)
+        import torch  # noqa: F401  (not torch._dynamo: only an optimiser's step needs it, seconds more)
     _WORKER = Worker(os.fdopen(request_fd, "rb"), os.fdopen(reply_fd, "wb"))
     try:
         _WORKER.serve()
