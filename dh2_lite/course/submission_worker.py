@@ -1,8 +1,9 @@
 """The process a submission's code runs in while it is graded: it calls, the grader judges.
 
 The grading tests (pytest, the plugin, the report) run in a process that never imports a
-submission (``course.remote_module``). For each test it starts this worker, which loads the
-student's ``exNN_*.py`` by path and then answers requests, one at a time, on two pipes:
+submission (``course.remote_module``). For each exercise it starts this worker, which loads the
+student's ``exNN_*.py`` by path, afresh for each test, and answers requests, one at a time, on two
+pipes:
 
 * ``call``: run one graded function on arguments the grader pickled (the grader is trusted, so
   the worker may unpickle what it sends), and send back, as data only (``course.wire_format``),
