@@ -243,10 +243,9 @@ for levels in (3, 5, 11, 21):
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in
-# `dh2_lite/lessons/quiz_questions.json`; look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** Value iteration on the maze starts from V = 0, with reward −1 per step and γ = 1. What is
 # V(start) after one sweep? *(a number)*

@@ -382,10 +382,9 @@ print("the target networks, which make the critic's label, close only a share τ
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in
-# `dh2_lite/lessons/quiz_questions.json`; look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** What does the deterministic policy gradient gain over the stochastic one, as Silver et al.
 # (2014) put it?

@@ -16,18 +16,17 @@
 # # 03 · Hindsight Experience Replay
 #
 # A failed episode still shows how to reach *somewhere*: the states it did reach.
-# Hindsight Experience Replay (HER; Andrychowicz et al. 2017, "Hindsight Experience
-# Replay") rests on universal value function approximators (Schaul et al. 2015): the
-# actor and the critic take the goal $g$ as an input, $\mu(s, g)$ and $Q(s, g, a)$, so
-# the same networks can learn about any goal, including one the agent happened to reach.
+# Hindsight Experience Replay (HER; Andrychowicz et al. 2017) rests on universal value
+# function approximators (Schaul et al. 2015): the actor and the critic take the goal $g$ as an
+# input, $\mu(s, g)$ and $Q(s, g, a)$, so the same networks can learn about any goal, including
+# one the agent happened to reach.
 #
 # The course's replay buffer (`EpisodeReplayBuffer`) stores each episode as it happened; its HER
 # sampler (`HerSampler`), when a minibatch is drawn, replaces the goal of a share $k/(k+1)$ of the
 # transitions by a goal that was
 # achieved in the same episode, and recomputes the reward with the environment's
-# `compute_reward`. Relabelling at sampling time is how the OpenAI baselines
-# implementation of HER does it; the HER paper's Algorithm 1 instead stores the
-# relabelled copies of each transition in the replay buffer, beside the original.
+# `compute_reward`. Relabelling at sampling time is how the OpenAI baselines implementation
+# does it; the HER paper's Algorithm 1 stores relabelled copies beside the original instead.
 #
 # The DH² paper's §3.3 describes the simplest version: an episode that ended in $S'$ is
 # stored a second time, as if $S'$ had been the goal all along (the **final** strategy):
@@ -78,8 +77,8 @@ impl = implementation()  # your exercise code (DH2_IMPL); the reference where un
 # have met while pursuing $g'$. Three facts make it so, and each is needed:
 #
 # 1. **The dynamics do not depend on the goal.** $p(s_{t+1} \mid s_t, a_t)$ is the same
-#    whatever $g$ is: the goal is a point marked in space (Fetch) or a pattern to match (bit
-#    flipping), no part of the physics. So $(s_t, a_t, s_{t+1})$ is as likely under $g'$ as
+#    whatever $g$ is: the goal is a marked point (Fetch) or a pattern (bit flipping), no part
+#    of the physics. So $(s_t, a_t, s_{t+1})$ is as likely under $g'$ as
 #    under $g$.
 # 2. **The reward depends only on the achieved goal and the goal.**
 #    $r_t = $ `compute_reward(achieved_goal[t + 1], g)`, and nothing else, so the reward for $g'$
@@ -89,10 +88,9 @@ impl = implementation()  # your exercise code (DH2_IMPL); the reference where un
 # 3. **The learner is off-policy.** The action $a_t$ was chosen for $g$, by the noisy behaviour
 #    policy, not by $\mu(\cdot, g')$. DDPG's critic learns from transitions whatever chose
 #    their actions: its target $y = r'_t + \gamma\, Q'(s_{t+1}, g', \mu'(s_{t+1}, g'))$ asks
-#    the target actor what it would do next *for $g'$*, not what the episode did (DQN's target,
-#    $r'_t + \gamma \max_{a'} Q'(s_{t+1}, g', a')$, likewise). An on-policy method (REINFORCE,
-#    PPO), whose update assumes the actions came from the current policy for that goal, could
-#    not use the relabelled transition as it is.
+#    the target actor what it would do next *for $g'$*, not what the episode did. An on-policy
+#    method (REINFORCE, PPO), whose update assumes the actions came from the current policy for
+#    that goal, could not use the relabelled transition as it is.
 #
 # Andrychowicz et al. put it in one sentence (their §3.3): the goal being pursued influences the
 # agent's actions but not the environment dynamics, so with an off-policy algorithm each
@@ -356,9 +354,8 @@ for label, seeds in {**by_strategy, **by_k}.items():  # the same two numbers for
 # Their last five tests (each run stopped at its first test at 1.0) average 0.81–0.95, while
 # random and $k = 0$ end their 1,000 episodes at 0.00–0.01 (best 0.05–0.10). At $n = 15$, DQN +
 # HER's last five tests of 1,600 episodes average 0.79–0.86 (best 0.90–0.95), and plain DQN's
-# are 0.00 (best 0.05, in one seed: one test episode in 20). An episode counts as solved when
-# the goal was reached at some step, as in the HER paper, which reports DQN + HER solving up to
-# $n = 50$ bits.
+# are 0.00 (best 0.05, in one seed: one test episode in 20). An episode is solved if it reached
+# the goal at any step, as in the HER paper (which solves up to $n = 50$ bits).
 #
 # ## DDPG + HER on the 8 bits that defeated DDPG in lesson 02b
 #
@@ -481,10 +478,9 @@ video_env.close()
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in
-# `dh2_lite/lessons/quiz_questions.json`; look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** With k = 4, what share of a minibatch does HER relabel? *(a number)*
 #

@@ -19,8 +19,8 @@
 # paper says in one sentence: "We sample N random minibatches from the human demonstration buffer
 # and these samples are included in actor and critic update." The course reads it as: every update draws $B$
 # transitions from the agent's own replay buffer and $N$ transitions (not minibatches) from
-# the demonstrations, and both the critic and the actor train on all $B+N$. That reading, with
-# nothing added, is the course's `dh2`; the paper says no more. Demonstrations in replay came
+# the demonstrations, and both the critic and the actor train on all $B+N$. That reading is the
+# course's `dh2`. Demonstrations in replay came
 # before DH²: DDPGfD (Vecerik et al. 2017) mixes them into one buffer with the agent's
 # own transitions, and Nair et al. (2018) keep them in a second buffer, as DH² does.
 #
@@ -30,7 +30,7 @@
 # BC loss and the Q-filter are from Nair et al. (2018), "Overcoming Exploration in
 # Reinforcement Learning with Demonstrations". `dh2` (and `preset("paper")`) trains without
 # them, as the paper describes. The actor loss of DH² with
-# cloning (`rl.losses.dh2_actor_loss`, named before the methods were; with $\lambda = 0$ it is
+# cloning (`rl.losses.dh2_actor_loss`; with $\lambda = 0$ it is
 # DDPG's, the paper's DH²'s) is
 #
 # $$L_\text{actor} = -\frac{1}{B+N}\sum_i Q(s_i,\mu(s_i))
@@ -169,8 +169,8 @@ print(stopping_test_sentence(to_target))
 
 # %% [markdown]
 # So DDPG + HER is not unable: its selection tests cross the paper's number, after several times
-# the steps of either method with demonstrations (the ratios above). At a class budget (the grey
-# band) it has not taken off.
+# the steps of either method with demonstrations. At a class budget (the grey band) it has not
+# taken off.
 #
 # ## The whole algorithm: DDPG, DDPG + HER and DH² on one page
 #
@@ -189,14 +189,14 @@ print(stopping_test_sentence(to_target))
 #  6    repeat U times, one update each:
 #  7      draw B transitions (e, t) uniformly from D
 #  8      [HER] relabel a share k/(k+1): g ← achieved_goal[e, t′], t′ uniform in t+1 … T
-#  9      [HER] r ← compute_reward(achieved_goal[e, t+1], g): the episode's own reward where g was kept
+#  9      [HER] r ← compute_reward(achieved_goal[e, t+1], g)
 # 10+     [DH²] draw N demonstration transitions the same way (lines 7–9), stack them under the B
 # 11      y ← r + γ Q′(s′, g, μ′(s′, g)), clipped to [−1/(1 − γ), 0]
 # 12      critic step on 1/M Σ_i (y_i − Q(s_i, g_i, a_i))², over all M rows (M = B, or B + N)
 # 13      actor step, the critic frozen, on −1/M Σ_i Q(s_i, g_i, μ(s_i, g_i)) + λa · mean μ²
 # 14+     [BC] … + λ · 1/N Σ_demo m_i ‖μ(s_i, g_i) − a_i‖², m_i = [Q(s_i, g_i, a_i) > Q(s_i, g_i, μ)]
 # 15      θ′ ← τθ + (1 − τ)θ′ for both target networks, every target_update_interval updates
-# 16    every cycles_per_epoch cycles: test μ, without noise, on the same fixed test episodes
+# 16    every cycles_per_epoch cycles: test μ, without noise
 # ```
 
 # %%
@@ -534,10 +534,9 @@ if not baseline:
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in
-# `dh2_lite/lessons/quiz_questions.json`; look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** A minibatch holds B = 512 agent transitions and N = 128 demonstration transitions (the `fast`
 # preset). What share of its rows are demonstrations? *(a number)*

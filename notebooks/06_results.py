@@ -443,10 +443,9 @@ print("  std: ", [round(value, 3) for value in normalised.std(dim=0, unbiased=Fa
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in `dh2_lite/lessons/quiz_questions.json`;
-# look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** The paper's eq. 2 prints the critic loss as 1/N Σ (y_i − Q(s_i, a_i)²). What goes wrong?
 # - (a) the target y drops out of the gradient, which pushes Q away from 0 without bound

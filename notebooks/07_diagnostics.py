@@ -187,11 +187,10 @@ print(f"share of states with Q > G_t + 1 (a sure overestimate of more than 1): {
 # 0.40. Failed episodes return about −32 from their first step, and the critic gave nearly all of
 # their states about −1.3 (the middle panel). The bias shrank as the actor learned to reach:
 # +4.66 after 4,000 steps, +0.67 after 8,000, then within ±0.02 from 10,000 steps on but for one
-# check (+1.39 after 12,000). The run's own logged `mean_q` stayed between −0.89 and
-# −0.70 all run, the first epochs included: it reads the critic on its training minibatches,
-# where HER has relabelled four goals in five, and could not have shown this gap. Only the
-# comparison with the returns of the real goals does. One seed, one task: rerun with others
-# before you generalise.
+# check (+1.39 after 12,000). The run's logged `mean_q` stayed between −0.89 and −0.70
+# throughout: it reads the critic on its training minibatches, where HER has relabelled four
+# goals in five, and could not have shown this gap; only the returns of the real goals do. One
+# seed, one task: rerun with others before you generalise.
 #
 # Two readings fit a critic above the returns in the first epochs, and one seed cannot tell
 # them apart:
@@ -345,8 +344,8 @@ for at, share in filter_shares:
 # after the fifth, with a logged `bc_loss` below 0.007. So the critic rated the
 # actor's action above the demonstrator's on most demonstration states, and cloning pulled on
 # few rows. That is what the actor is trained for: it climbs the critic, so where the climb has
-# worked, $\mu(s, g)$ sits near a peak of the critic over actions, where most other actions, the
-# demonstrator's among them, score lower. A low share says the actor is at the critic's peak;
+# worked $\mu(s, g)$ sits near the critic's peak over actions, above most others, the
+# demonstrator's among them. A low share says the actor is at the critic's peak;
 # whether the actor is also better than the demonstrator, only the test success says (here both
 # succeed).
 #
@@ -355,7 +354,7 @@ for at, share in filter_shares:
 # demonstration succeeds; three quarters of the cloning was off from the start. Those runs
 # reached 0.9 and then fell to 0.2–0.4 before recovering, and without the filter (`--set
 # q_filter=false`) they reached 0.9 in half the steps or fewer and never fell below 0.75 (three seeds
-# each: `docs/results.md`, why DH² with cloning dips). On FetchPush the same change cost the end
+# each: `docs/results.md`). On FetchPush the same change cost the end
 # of the run instead (0.77 held-out against 0.91, three seeds): there the filter is what lets the
 # critic take the policy past what cloning alone can copy.
 #
@@ -423,13 +422,13 @@ print(
 
 # %% [markdown]
 # In our run, after 16,000 steps: the gripper's position had a mean near (1.34, 0.74, 0.54) m
-# and a spread of about 8 cm per axis (the goal's, 8 cm too); its velocity, per step, a spread
+# and a spread of about 8 cm per axis; its velocity, per step, a spread
 # of 0.0105, just above the floor; and the fingers and their velocities, blocked in FetchReach,
 # never moved (means 0.0000 and 0.0004), so their standard deviation is the floor itself. No
 # input of the last check's states was clipped at ±5. A constant input is harmless while it
-# stays constant. An input that starts to move late, on a task where a policy learns to grasp
-# only after many steps with the fingers still, is divided by the spread of all those still
-# steps, so its first large values can land at the clip.
+# stays constant. An input that starts to move late (the fingers, where grasping is learnt late)
+# is divided by the spread of all the still steps before, so its first large values can land at
+# the clip.
 #
 # ## Is a dip real?
 #
@@ -493,10 +492,9 @@ else:
 # %% [markdown]
 # ## Check yourself
 #
-# A few questions on this lesson, checked at once. Write your answers in `answers` below (a
-# letter for a multiple choice, a number otherwise) and run the cell: each is marked right or
-# wrong, with a line on why and where to reread. The answers are in
-# `dh2_lite/lessons/quiz_questions.json`; look there only after trying.
+# Write your answers in `answers` below (a letter, or a number where asked) and run the cell:
+# each is marked, with why and where to reread. The answers are in
+# `dh2_lite/lessons/quiz_questions.json`; look only after trying.
 #
 # **1.** Rewards are −1 or 0, an episode is cut off at its time limit, and the task and the greedy
 # policy are deterministic, as FetchReach's are. Where the critic's Q(s_t, μ(s_t)) lies above the
