@@ -20,28 +20,25 @@ import torch
 from dh2_lite.course import wire_format
 from dh2_lite.course.remote_module import RemoteModule, WorkerGone, WorkerProcess
 
-
-def submission(tmp_path: Path, source: str, module_name: str = "ex02_ddpg") -> RemoteModule:
-    """``source`` as ``<tmp>/<module_name>.py``, loaded in a fresh worker; closed by the caller's teardown."""
-    (tmp_path / f"{module_name}.py").write_text(textwrap.dedent(source))
-    worker = WorkerProcess()
-    worker.load(module_name, str(tmp_path), False, "test", [])
-    names = ("td_target", "critic_loss", "actor_loss", "soft_update_")
-    return RemoteModule(worker, module_name, names, lambda used: None)
+EX02_FUNCTIONS = ("td_target", "critic_loss", "actor_loss", "soft_update_")
 
 
 @pytest.fixture
-def remote(tmp_path: Path, request):
-    made: list[RemoteModule] = []
+def remote(tmp_path: Path):
+    """``remote(source, module_name, functions)``: ``source`` as ``<tmp>/<module_name>.py``, loaded in
+    a fresh worker, its ``functions`` callable; every worker closed after the test."""
+    workers: list[WorkerProcess] = []
 
-    def make(source: str) -> RemoteModule:
-        module = submission(tmp_path, source)
-        made.append(module)
-        return module
+    def make(source: str, module_name: str = "ex02_ddpg", functions=EX02_FUNCTIONS) -> RemoteModule:
+        (tmp_path / f"{module_name}.py").write_text(textwrap.dedent(source))
+        worker = WorkerProcess()
+        workers.append(worker)
+        worker.load(module_name, str(tmp_path), False, "test", [])
+        return RemoteModule(worker, module_name, tuple(functions), lambda used: None)
 
     yield make
-    for module in made:
-        module._worker.close()
+    for worker in workers:
+        worker.close()
 
 
 def test_results_errors_and_in_place_changes_come_back_as_in_one_process(remote):
@@ -135,61 +132,52 @@ def test_a_worker_that_dies_mid_call_is_named_with_its_exit_code(remote):
         module.td_target(torch.zeros(1), torch.zeros(1), 0.9)
 
 
-def test_a_function_of_the_test_that_cannot_travel_runs_here_on_data(tmp_path: Path):
-    (tmp_path / "ex03_her.py").write_text(
+def test_a_function_of_the_test_that_cannot_travel_runs_here_on_data(remote):
+    module = remote(
         "def recompute_rewards(episodes, episode, t, goal, compute_reward):\n"
-        "    return compute_reward(episodes['ag'][episode, t + 1], goal, None)\n"
+        "    return compute_reward(episodes['ag'][episode, t + 1], goal, None)\n",
+        "ex03_her",
+        ("recompute_rewards",),
     )
-    worker = WorkerProcess()
-    try:
-        worker.load("ex03_her", str(tmp_path), False, "test", [])
-        module = RemoteModule(worker, "ex03_her", ("recompute_rewards",), lambda used: None)
-        calls = []
+    calls = []
 
-        def compute_reward(achieved, goal, info):  # a closure: it stays here, and is called back
-            calls.append((achieved.copy(), goal.copy()))
-            return -(np.abs(achieved - goal).sum(axis=-1) > 0.1).astype(np.float32)
+    def compute_reward(achieved, goal, info):  # a closure: it stays here, and is called back
+        calls.append((achieved.copy(), goal.copy()))
+        return -(np.abs(achieved - goal).sum(axis=-1) > 0.1).astype(np.float32)
 
-        episodes = {"ag": np.arange(12, dtype=np.float64).reshape(2, 3, 2)}
-        reward = module.recompute_rewards(
-            episodes, np.array([0, 1]), np.array([0, 1]), np.array([[2.0, 3.0], [0.0, 0.0]]), compute_reward
-        )
-        assert np.array_equal(reward, np.array([0.0, -1.0], dtype=np.float32)) and len(calls) == 1
-        assert np.array_equal(calls[0][0], np.array([[2.0, 3.0], [10.0, 11.0]]))
-    finally:
-        worker.close()
+    episodes = {"ag": np.arange(12, dtype=np.float64).reshape(2, 3, 2)}
+    goal = np.array([[2.0, 3.0], [0.0, 0.0]])
+    reward = module.recompute_rewards(episodes, np.array([0, 1]), np.array([0, 1]), goal, compute_reward)
+    assert np.array_equal(reward, np.array([0.0, -1.0], dtype=np.float32)) and len(calls) == 1
+    assert np.array_equal(calls[0][0], np.array([[2.0, 3.0], [10.0, 11.0]]))
 
 
-def test_generators_and_optimizers_come_back_in_the_state_the_call_left_them(tmp_path: Path):
-    (tmp_path / "ex05_silent_bug.py").write_text(
+def test_generators_and_optimizers_come_back_in_the_state_the_call_left_them(remote):
+    module = remote(
         "def critic_update(critic, optimizer, x, rng):\n"
         "    optimizer.zero_grad()\n"
         "    loss = (critic(x) ** 2).mean()\n"
         "    loss.backward()\n"
         "    optimizer.step()\n"
-        "    return float(loss) + rng.random()\n"
+        "    return float(loss) + rng.random()\n",
+        "ex05_silent_bug",
+        ("critic_update",),
     )
-    worker = WorkerProcess()
-    try:
-        worker.load("ex05_silent_bug", str(tmp_path), False, "test", [])
-        module = RemoteModule(worker, "ex05_silent_bug", ("critic_update",), lambda used: None)
-        torch.manual_seed(0)
-        critic = torch.nn.Linear(2, 1)
-        optimizer = torch.optim.Adam(critic.parameters(), lr=0.1)
-        x, rng = torch.randn(4, 2), np.random.default_rng(5)
-        here, here_optimizer = torch.nn.Linear(2, 1), None
-        here.load_state_dict(critic.state_dict())
-        here_optimizer = torch.optim.Adam(here.parameters(), lr=0.1)
-        for _ in range(2):
-            module.critic_update(critic, optimizer, x, rng)
-            here_optimizer.zero_grad()
-            (here(x) ** 2).mean().backward()
-            here_optimizer.step()
-        assert torch.allclose(critic.weight, here.weight) and torch.allclose(critic.bias, here.bias)
-        assert optimizer.state_dict()["state"][0]["step"] == 2  # Adam's moments came back, not reset
-        assert rng.random() == np.random.default_rng(5).random(3)[2]  # two draws were used there
-    finally:
-        worker.close()
+    torch.manual_seed(0)
+    critic = torch.nn.Linear(2, 1)
+    optimizer = torch.optim.Adam(critic.parameters(), lr=0.1)
+    x, rng = torch.randn(4, 2), np.random.default_rng(5)
+    here = torch.nn.Linear(2, 1)
+    here.load_state_dict(critic.state_dict())
+    here_optimizer = torch.optim.Adam(here.parameters(), lr=0.1)
+    for _ in range(2):
+        module.critic_update(critic, optimizer, x, rng)
+        here_optimizer.zero_grad()
+        (here(x) ** 2).mean().backward()
+        here_optimizer.step()
+    assert torch.allclose(critic.weight, here.weight) and torch.allclose(critic.bias, here.bias)
+    assert optimizer.state_dict()["state"][0]["step"] == 2  # Adam's moments came back, not reset
+    assert rng.random() == np.random.default_rng(5).random(3)[2]  # two draws were used there
 
 
 def test_the_wire_refuses_what_is_not_data():
