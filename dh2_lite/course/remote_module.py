@@ -19,13 +19,11 @@ call back here, with data for arguments and no gradient through them.
 from __future__ import annotations
 
 import builtins
-import ctypes
 import dataclasses
 import functools
 import io
 import os
 import pickle
-import signal
 import subprocess
 import sys
 import types
@@ -36,6 +34,7 @@ import numpy as np
 
 from dh2_lite.course import wire_format
 from dh2_lite.course.remote_gradient import FromWorker
+from dh2_lite.course.sandbox import die_with_parent
 from dh2_lite.course.submission_worker import (
     PRELOAD_TORCH_ENV,
     CallbackStub,
@@ -56,14 +55,6 @@ class SubmissionError(Exception):
 
 class WorkerGone(RuntimeError):
     """The submission's process ended, or sent something that is not data."""
-
-
-def _die_with_parent() -> None:
-    """In the worker, before it runs: SIGKILL when the grader dies (``PR_SET_PDEATHSIG``)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
-    except (OSError, AttributeError):
-        pass
 
 
 def _tensor(values: np.ndarray, requires_grad: bool, grad: np.ndarray | None, parameter: bool):
@@ -249,7 +240,7 @@ class WorkerProcess:
             pass_fds=(worker_reads, worker_writes),
             stdin=subprocess.DEVNULL,
             env=environment,
-            preexec_fn=_die_with_parent,
+            preexec_fn=die_with_parent,
         )
         os.close(worker_reads)
         os.close(worker_writes)

@@ -148,12 +148,21 @@ def _course_paths() -> tuple[Path, ...]:
     return tuple(found)
 
 
+def die_with_parent() -> None:
+    """In a child before it runs (``preexec_fn``): SIGKILL when its parent dies (``PR_SET_PDEATHSIG``,
+    Linux's; where the C library has no ``prctl`` the child is left as it is)."""
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _limit_child(parent: int) -> None:
     """In the grading process before it starts (``preexec_fn``): its memory bounded, no core file, and
     SIGKILL when ``grade`` dies (``PR_SET_PDEATHSIG``; ``bwrap`` sets its own too)."""
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT_BYTES, MEMORY_LIMIT_BYTES))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-    ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    die_with_parent()
     if os.getppid() != parent:  # grade died before the line above: nothing would kill this one
         os._exit(1)
 
