@@ -134,9 +134,12 @@ def _rebuilt(value: Any, convert: Callable[[Any], Any]) -> Any:
     return value
 
 
-def raised(error: wire_format.RemoteError) -> BaseException:
+def raised(error: Any) -> BaseException:
     """The exception to raise here for one raised in the worker: Python's own type where it is
-    one (``ValueError`` stays a ``ValueError``), else a ``SubmissionError`` under its name."""
+    one (``ValueError`` stays a ``ValueError``), else a ``SubmissionError`` under its name; for a
+    reply whose error is not one, ``WorkerGone``."""
+    if not isinstance(error, wire_format.RemoteError):
+        return WorkerGone(str(error))
     kind = getattr(builtins, error.type_name, None)
     if isinstance(kind, type) and issubclass(kind, Exception) and kind is not SubmissionError:
         try:
@@ -298,8 +301,7 @@ class WorkerProcess:
         message = {"op": "load", "module": module_name, "impl": impl, "check_reference": check_reference}
         reply = self.request({**message, "test": test, "path": path})
         if not reply.get("loaded"):
-            error = reply.get("error")
-            raise raised(error) if isinstance(error, wire_format.RemoteError) else WorkerGone(str(error))
+            raise raised(reply.get("error"))
 
     def call(self, name: str, reference_sink: Callable[[list[str]], None], *args: Any, **kwargs: Any) -> Any:
         """Run graded function ``name`` in the worker on the test's arguments (see the module)."""
@@ -319,8 +321,7 @@ class WorkerProcess:
                 "the submission's process sent back the state of other arguments than it was given"
             )
         if "error" in reply:
-            error = reply["error"]
-            raise raised(error) if isinstance(error, wire_format.RemoteError) else WorkerGone(str(error))
+            raise raised(reply.get("error"))
         result, grads = reply.get("result"), reply.get("scalar_grads")
         if isinstance(result, wire_format.TensorOnWire) and result.gradient_handle is not None:
             if isinstance(grads, list) and len(grads) == len(leaves):
@@ -347,8 +348,7 @@ class WorkerProcess:
             return [None if g is None else upstream.reshape(()) * g for g in self.scalar_gradients[handle]]
         reply = self.request({"op": "gradient", "handle": handle, "upstream": upstream.detach()})
         if "error" in reply:
-            error = reply["error"]
-            raise raised(error) if isinstance(error, wire_format.RemoteError) else WorkerGone(str(error))
+            raise raised(reply.get("error"))
         return [None if grad is None else from_wire(grad).detach() for grad in reply.get("grads", [])]
 
     def close(self) -> None:
