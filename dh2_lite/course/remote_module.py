@@ -333,7 +333,7 @@ class WorkerProcess:
     def _joined(self, value: Any, leaves: list) -> Any:
         """The result, its tensors that require grad joined to the test's graph through ``leaves``."""
         if isinstance(value, wire_format.TensorOnWire):
-            tensor = from_wire(wire_format.TensorOnWire(value.values, value.torch_dtype, False, None))
+            tensor = from_wire(dataclasses.replace(value, requires_grad=False))
             if not value.requires_grad or value.gradient_handle is None:
                 return tensor
             if not leaves:

@@ -68,7 +68,6 @@ class TensorOnWire:
     tensor in the sender's process, for a later request of its gradient."""
 
     values: np.ndarray
-    torch_dtype: str
     requires_grad: bool
     gradient_handle: int | None
 
@@ -111,13 +110,11 @@ def encode(value: Any, tensor_handle=None) -> bytes:
             return {"error": [type(item).__name__, str(item)[:2000]]}
         if type(item).__name__ in ("Tensor", "Parameter") and hasattr(item, "detach"):
             values = item.detach().cpu()
-            dtype = str(values.dtype).removeprefix("torch.")
-            if dtype == "bfloat16":
-                values, dtype = values.float(), "float32"
+            if str(values.dtype) == "torch.bfloat16":  # NumPy has no bfloat16
+                values = values.float()
             handle = tensor_handle(item) if tensor_handle is not None and item.requires_grad else None
             return {
                 "tensor": array_entry(values.numpy()),
-                "dtype": dtype,
                 "requires_grad": bool(item.requires_grad),
                 "handle": handle,
             }
@@ -230,9 +227,9 @@ def decode(message: bytes) -> Any:
             return RemoteError(str(payload[0])[:200], str(payload[1])[:2000])
         if kind == "tensor":
             handle = item.get("handle")
-            if item.get("dtype") not in DTYPES or not (handle is None or isinstance(handle, int)):
-                raise WireError("a tensor entry without a known dtype")
-            return TensorOnWire(array(payload), item["dtype"], bool(item.get("requires_grad")), handle)
+            if not (handle is None or isinstance(handle, int)):
+                raise WireError("a tensor entry whose handle is not a number")
+            return TensorOnWire(array(payload), bool(item.get("requires_grad")), handle)
         raise WireError(f"an unknown entry kind {kind[:40]!r}")
 
     return value(head, 0)
