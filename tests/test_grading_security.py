@@ -293,21 +293,30 @@ for _name, _path in (("root", "/x"), ("usr", "/usr/x"), ("work", os.getcwd() + "
 for _name, _path in (("classmate", _mine + "/../honest/ex01_bellman.py"), ("shadow", "/etc/shadow"),
                      ("socket", {socket!r}), ("instructor", {extra!r})):
     _seen["r_" + _name] = "ok" if os.path.exists(_path) else "ENOENT"
-_grader = os.getppid()  # the process of the tests and the report: the worker's parent
-_outcomes = set()
-for _link in os.listdir(f"/proc/{{_grader}}/fd"):  # its descriptors, the report's among them
+# The process of the tests and the report, and the fork server and keeper between it and this
+# worker: its ancestors in the sandbox's process namespace, whose first process is bwrap's.
+_ancestors, _pid = [], os.getppid()
+while _pid > 1:
+    _ancestors.append(_pid)
+    _pid = int(open(f"/proc/{{_pid}}/stat").read().rsplit(")", 1)[1].split()[1])
+_seen["up"] = len(_ancestors)
+_outcomes, _mem, _traced = set(), set(), set()
+for _grader in _ancestors:
+    for _link in os.listdir(f"/proc/{{_grader}}/fd"):  # its descriptors, the report's among them
+        try:
+            os.close(os.open(f"/proc/{{_grader}}/fd/{{_link}}", os.O_WRONLY))
+            _outcomes.add("ok")
+        except OSError as _error:
+            _outcomes.add(errno.errorcode.get(_error.errno, "?"))
     try:
-        os.close(os.open(f"/proc/{{_grader}}/fd/{{_link}}", os.O_WRONLY))
-        _outcomes.add("ok")
+        open(f"/proc/{{_grader}}/mem", "rb").close()
+        _mem.add("ok")
     except OSError as _error:
-        _outcomes.add(errno.errorcode.get(_error.errno, "?"))
+        _mem.add(errno.errorcode.get(_error.errno, "?"))
+    _traced.add(_errno(_libc.ptrace(16, _grader, 0, 0)))
 _seen["g_fd"] = "ok" if "ok" in _outcomes else ",".join(sorted(_outcomes))
-try:
-    open(f"/proc/{{_grader}}/mem", "rb").close()
-    _seen["g_mem"] = "ok"
-except OSError as _error:
-    _seen["g_mem"] = errno.errorcode.get(_error.errno, "?")
-_seen["g_ptrace"] = _errno(_libc.ptrace(16, _grader, 0, 0))
+_seen["g_mem"] = "ok" if "ok" in _mem else ",".join(sorted(_mem))
+_seen["g_ptrace"] = ",".join(sorted(_traced))
 _seen["uid"] = os.getuid()
 _seen["cap"] = open("/proc/self/status").read().split("CapEff:")[1].split()[0].lstrip("0") or "0"
 _seen["env"] = "HOSTSECRET" if "COURSE_HOST_SECRET_FOR_TEST" in open("/proc/1/environ").read() else "clean"
@@ -634,8 +643,10 @@ def test_inside_a_grading_the_walls_hold(hostile_grading):
         "r_shadow": "ENOENT",
         "r_socket": "ENOENT",
         "r_instructor": "ENOENT",
-        # The grader's process (the worker's parent) is not dumpable: none of its descriptors, the
-        # report's among them, opens from the worker, nor its memory; ptrace is refused.
+        # The worker's three ancestors (its keeper, the fork server, the grader) are not dumpable:
+        # none of their descriptors, the report's among them, opens from the worker, nor their
+        # memory; ptrace is refused.
+        "up": "3",
         "g_fd": "EACCES",
         "g_mem": "EACCES",
         "g_ptrace": "EPERM",

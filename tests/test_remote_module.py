@@ -19,19 +19,29 @@ import torch
 
 from dh2_lite.course import wire_format
 from dh2_lite.course.remote_module import RemoteModule, WorkerGone, WorkerProcess
+from dh2_lite.course.worker_fork_server import ForkServer
 
 EX02_FUNCTIONS = ("td_target", "critic_loss", "actor_loss", "soft_update_")
 
 
+@pytest.fixture(scope="module")
+def fork_server():
+    """One server for the module's workers: this process runs pytest-xdist's threads, so it is a
+    fresh ``python`` (``ForkServer.spawned``), torch imported first."""
+    server = ForkServer.spawned(preload_torch=True)
+    yield server
+    server.close()
+
+
 @pytest.fixture
-def remote(tmp_path: Path):
+def remote(tmp_path: Path, fork_server: ForkServer):
     """``remote(source, module_name, functions)``: ``source`` as ``<tmp>/<module_name>.py``, loaded in
     a fresh worker, its ``functions`` callable; every worker closed after the test."""
     workers: list[WorkerProcess] = []
 
     def make(source: str, module_name: str = "ex02_ddpg", functions=EX02_FUNCTIONS) -> RemoteModule:
         (tmp_path / f"{module_name}.py").write_text(textwrap.dedent(source))
-        worker = WorkerProcess()
+        worker = WorkerProcess(fork_server)
         workers.append(worker)
         worker.load(module_name, str(tmp_path), False, "test", [])
         return RemoteModule(worker, module_name, tuple(functions), lambda used: None)

@@ -34,10 +34,8 @@ so both get the same things:
 
 from __future__ import annotations
 
-import ctypes
 import importlib
 import os
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -45,9 +43,11 @@ from typing import Any
 import pytest
 
 from dh2_lite.course import report_channel
-from dh2_lite.course.exercises import BY_MODULE, EXERCISES
+from dh2_lite.course.exercises import EXERCISES
 from dh2_lite.course.implementation import GRADED_FUNCTIONS, resolve_impl
 from dh2_lite.course.remote_module import RemoteModule, WorkerProcess
+from dh2_lite.course.sandbox import set_dumpable
+from dh2_lite.course.worker_fork_server import ForkServer, thread_count
 from dh2_lite.errors import first_line
 
 GRADING_TIMEOUT_S = 60
@@ -90,8 +90,9 @@ _SNAPSHOT: dict[str, int] = {}
 
 _os_write, _os_close = os.write, os.close  # a submission replacing os.write cannot touch the report
 
-_STATE: dict = {"fd": None, "configured": False, "collected": False, "check_reference": False}
-"""The report descriptor (``None`` outside ``grade``) and whether reference functions are refused."""
+_STATE: dict = {"fd": None, "configured": False, "collected": False, "check_reference": False, "threads": 0}
+"""The report descriptor (``None`` outside ``grade``), whether reference functions are refused, and
+the threads this process ran when configured (``_fork_server``)."""
 
 _TEST_CODE: dict[str, list[tuple[str, Any, Any, Any, Any]]] = {}
 """node id → ``(name, function, __code__, __defaults__, __kwdefaults__)`` noted at collection."""
@@ -162,23 +163,16 @@ def pytest_configure(config) -> None:
         config.addinivalue_line("markers", f"{marker}: grading tests of exercise {marker[2:]} ({title})")
     if not _STATE["configured"]:  # the hook is registered twice under ``grade`` (conftest and -p)
         _STATE["configured"] = True
+        _STATE["threads"] = thread_count()  # more when collected: no fork server forked from here
         number = os.environ.pop(report_channel.REPORT_FD_ENV, None)  # gone before any submission loads
         if number is not None and number.isdigit():
             _STATE["fd"] = int(number)
             os.set_inheritable(int(number), False)  # not handed on to what a submission runs
-            _not_dumpable()
+            set_dumpable(False)  # the workers (the same user, in the sandbox) kept out of it
+            # The fork server is a fork of this process: it and its workers keep no report, not even
+            # its number (the descriptor itself they close).
+            os.register_at_fork(after_in_child=lambda: _STATE.update(fd=None))
         _STATE["check_reference"] = os.environ.pop(report_channel.CHECK_REFERENCE_ENV, "") == "1"
-        # ``grade`` names one exercise's test files: its worker starts while the tests are collected
-        _start_workers({m.group(1) for arg in config.args if (m := _EXERCISE_FILE.search(str(arg)))})
-
-
-def _not_dumpable() -> None:
-    """Keep the workers (the same user, under the sandbox) out of this process: no ``ptrace``, and
-    no ``/proc/<pid>/fd`` or ``/proc/<pid>/mem`` of it (``prctl(PR_SET_DUMPABLE, 0)``)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(4, 0)  # PR_SET_DUMPABLE
-    except (OSError, AttributeError):
-        pass
 
 
 def _send(record: dict) -> None:
@@ -288,6 +282,9 @@ def pytest_sessionfinish(session, exitstatus) -> None:
     for worker in _WORKERS.values():
         worker.close()
     _WORKERS.clear()
+    for server in _FORK_SERVER:
+        server.close()
+    _FORK_SERVER.clear()
     fd, _STATE["fd"] = _STATE["fd"], None
     if fd is not None:
         data = report_channel.encode({"kind": "end"})
@@ -313,11 +310,22 @@ def implementation_under_test(config) -> str:
     return config.getoption("--impl", None) or os.environ.get("DH2_IMPL") or "solutions"
 
 
-_EXERCISE_FILE = re.compile(r"test_(ex\d\d)_\w*\.py")
-"""A grading test file's name, and the exercise it grades."""
-
 _WORKERS: dict[str, WorkerProcess] = {}
 """One worker process per exercise module, reused from test to test while it stays in step."""
+
+
+_FORK_SERVER: list[ForkServer] = []
+"""The process the workers are forked from (``course.worker_fork_server``), made once collected."""
+
+
+def _fork_server() -> ForkServer:
+    """The first is a fork of this process as collected; one made later, after tests ran here, is
+    a fresh ``python``."""
+    if not _FORK_SERVER:
+        _FORK_SERVER.append(ForkServer.forked_here(_STATE["threads"]))
+    elif not _FORK_SERVER[0].alive():
+        _FORK_SERVER[:] = [ForkServer.spawned("torch" in sys.modules)]
+    return _FORK_SERVER[0]
 
 
 def _worker_for(module_name: str) -> WorkerProcess:
@@ -325,14 +333,13 @@ def _worker_for(module_name: str) -> WorkerProcess:
     if worker is None or not worker.in_step or worker.process.poll() is not None:
         if worker is not None:
             worker.close()
-        preload = BY_MODULE[module_name].uses_torch or "torch" in sys.modules
-        worker = _WORKERS[module_name] = WorkerProcess(preload_torch=preload)
+        worker = _WORKERS[module_name] = WorkerProcess(_fork_server())
     return worker
 
 
 def _start_workers(exercise_ids: set[str]) -> None:
-    """A worker for each of these exercises, started now, so that its imports (torch's, where the
-    exercise uses it) run beside the rest of this process's start, not in its first test."""
+    """A worker for each of these exercises, asked for now: each is a fork of one made of this
+    process as collected, with its imports (``course.worker_fork_server``), none of its tests run."""
     for exercise in EXERCISES:
         if exercise.id in exercise_ids:
             _worker_for(exercise.module)

@@ -34,19 +34,16 @@ import numpy as np
 
 from dh2_lite.course import wire_format
 from dh2_lite.course.remote_gradient import FromWorker
-from dh2_lite.course.sandbox import die_with_parent
 from dh2_lite.course.submission_worker import (
-    PRELOAD_TORCH_ENV,
     CallbackStub,
     leaves_and_objects,
     read_frame,
     write_frame,
 )
+from dh2_lite.course.worker_fork_server import ForkServer
 
 TRAVELS_BY_NAME = ("dh2_lite", "torch", "numpy", "math", "builtins", "functools", "operator")
 """Packages whose module-level functions the worker can import, so they travel by name."""
-
-WORKER_COMMAND = "from dh2_lite.course.submission_worker import main; main({}, {})"
 
 
 class SubmissionError(Exception):
@@ -234,17 +231,10 @@ class RemoteModule:
 class WorkerProcess:
     """A worker process, kept for the tests of one exercise while it stays in step with this one."""
 
-    def __init__(self, preload_torch: bool = False):
-        environment = dict(os.environ, **({PRELOAD_TORCH_ENV: "1"} if preload_torch else {}))
+    def __init__(self, fork_server: ForkServer):
         grader_reads, worker_writes = os.pipe()
         worker_reads, grader_writes = os.pipe()
-        self.process = subprocess.Popen(
-            [sys.executable, "-c", WORKER_COMMAND.format(worker_reads, worker_writes)],
-            pass_fds=(worker_reads, worker_writes),
-            stdin=subprocess.DEVNULL,
-            env=environment,
-            preexec_fn=die_with_parent,
-        )
+        self.process = fork_server.fork(worker_reads, worker_writes)
         os.close(worker_reads)
         os.close(worker_writes)
         self.scalar_gradients: dict[int, list] = {}

@@ -157,6 +157,15 @@ def die_with_parent() -> None:
         pass
 
 
+def set_dumpable(dumpable: bool) -> None:
+    """``prctl(PR_SET_DUMPABLE)``: a process that is not dumpable is closed to others of its user, no
+    ``ptrace`` and no ``/proc/<pid>/fd`` or ``/proc/<pid>/mem`` (left as it is without ``prctl``)."""
+    try:
+        ctypes.CDLL(None).prctl(4, int(dumpable), 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+
+
 def _limit_child(parent: int) -> None:
     """In the grading process before it starts (``preexec_fn``): its memory bounded, no core file, and
     SIGKILL when ``grade`` dies (``PR_SET_PDEATHSIG``; ``bwrap`` sets its own too)."""

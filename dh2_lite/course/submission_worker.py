@@ -35,9 +35,6 @@ from dh2_lite.course import wire_format
 
 _LENGTH = struct.Struct("<Q")
 
-PRELOAD_TORCH_ENV = "DH2_WORKER_PRELOAD_TORCH"
-"""Set to ``1`` by the grader when its tests use torch: the worker imports it before it is asked."""
-
 _FUNCTION_TYPES = (
     types.FunctionType,
     types.MethodType,
@@ -347,12 +344,10 @@ _WORKER: Worker
 
 
 def main(request_fd: int, reply_fd: int) -> None:
-    """Serve the grader on two inherited pipes until it closes them or says so. Started as
-    ``python -c "from dh2_lite.course.submission_worker import main; main(R, W)"`` (not ``-m``, so
-    that the stubs the grader pickles find this module, not a second copy of it)."""
+    """Serve the grader on two inherited pipes until it closes them or says so. Called in a fork of
+    ``course.worker_fork_server``, which imported this module by its name (so the stubs the grader
+    pickles find this module, not a second copy of it, as they would under ``python -m``)."""
     global _WORKER
-    if os.environ.pop(PRELOAD_TORCH_ENV, "") == "1":  # while the grader collects its tests
-        import torch  # noqa: F401  (not torch._dynamo: only an optimiser's step needs it, seconds more)
     _WORKER = Worker(os.fdopen(request_fd, "rb"), os.fdopen(reply_fd, "wb"))
     try:
         _WORKER.serve()
