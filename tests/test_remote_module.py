@@ -8,7 +8,10 @@ sends is read as data or refused.
 
 from __future__ import annotations
 
+import os
+import signal
 import struct
+import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -209,3 +212,68 @@ def test_the_wire_refuses_what_is_not_data():
     ):
         with pytest.raises(wire_format.WireError):
             wire_format.decode(forged)
+
+
+def test_forked_workers_hold_only_their_pipes_each_with_its_own_seed(remote):
+    """A worker is a fork of the server: it must keep none of the server's descriptors (its socket,
+    the grader's report where the server is a fork of the grader) and not share NumPy's seed."""
+    source = """
+        import os
+        import numpy as np
+
+        def td_target(reward, next_q, gamma, done=None):
+            return sorted(int(fd) for fd in os.listdir("/proc/self/fd")), int(np.random.randint(1 << 30))
+        """
+    (fds, seed), (other_fds, other_seed) = (remote(source).td_target(0, 0, 0) for _ in range(2))
+    assert len(fds) == len(other_fds) == 6, fds  # 0, 1, 2, its two pipes, and listdir's own
+    assert fds[:3] == [0, 1, 2]
+    assert seed != other_seed
+
+
+def test_a_killed_worker_reads_as_killed_and_the_server_forks_the_next(remote, fork_server):
+    module = remote("def td_target(reward, next_q, gamma, done=None):\n    return 1\n")
+    worker = module._worker
+    assert worker.process.poll() is None and worker.process.pid > 0
+    with pytest.raises(subprocess.TimeoutExpired):
+        worker.process.wait(timeout=0.1)
+    worker.process.kill()
+    assert worker.process.wait(timeout=10) == -signal.SIGKILL
+    assert fork_server.alive()
+    assert remote("def td_target(reward, next_q, gamma, done=None):\n    return 2\n").td_target(0, 0, 0) == 2
+
+
+FORK_OR_SPAWN = """
+import os, threading, time
+import torch
+from dh2_lite.course.remote_module import WorkerProcess
+from dh2_lite.course.worker_fork_server import ForkServer, thread_count
+
+folder, step = os.environ["FOLDER"], os.environ["STEP"]
+before = thread_count()
+if step == "thread":
+    threading.Thread(target=time.sleep, args=(30,), daemon=True).start()
+elif step == "openmp":  # a parallel operation starts OpenMP's threads
+    torch.set_num_threads(2)
+    torch.randn(4_000_000).sum()
+server = ForkServer.forked_here(before)
+worker = WorkerProcess(server)
+worker.load("ex02_ddpg", folder, False, "test", [])
+print(server.how, worker.call("td_target", lambda used: None, 1.0, 2.0, 0.5))
+worker.close()
+server.close()
+"""
+
+
+@pytest.mark.parametrize(("step", "how"), [("none", "forked"), ("thread", "spawned"), ("openmp", "spawned")])
+def test_the_server_is_a_fork_only_of_a_process_that_runs_no_new_thread(tmp_path: Path, step: str, how: str):
+    """A fork of a process with another Python thread may deadlock, and after a torch operation on
+    OpenMP's threads a fork's next one hangs: there the server is a fresh python instead."""
+    (tmp_path / "ex02_ddpg.py").write_text(
+        "def td_target(reward, next_q, gamma, done=None):\n    return reward + gamma * next_q\n"
+    )
+    environment = dict(os.environ, FOLDER=str(tmp_path), STEP=step)
+    finished = subprocess.run(
+        [sys.executable, "-c", FORK_OR_SPAWN], env=environment, capture_output=True, text=True, timeout=120
+    )
+    assert finished.returncode == 0, finished.stderr[-2000:]
+    assert finished.stdout.split() == [how, "2.0"]
