@@ -224,6 +224,21 @@ class RemoteModule:
         graded.__name__ = graded.__qualname__ = name
         return graded
 
+    def driven(self, name: str, driver: Callable) -> Callable:
+        """``driver(<graded function name>, *args, **kwargs)``, run in the worker: for a test's loop
+        of thousands of calls, one round trip instead of one each. ``driver`` is a module-level
+        function of a module the worker imports by name (the test folder is on its path); what it
+        returns is read as data, like any result."""
+        if name not in self._functions:
+            raise AttributeError(f"{self._module_name} has no graded function {name}")
+        worker, sink, where = self._worker, self._reference_sink, (driver.__module__, driver.__qualname__)
+
+        def run(*args: Any, **kwargs: Any) -> Any:
+            return worker.call(name, sink, *args, driver=where, **kwargs)
+
+        run.__name__ = run.__qualname__ = name
+        return run
+
     def __repr__(self) -> str:
         return f"<the submission's {self._module_name}, in process {self._worker.process.pid}>"
 
@@ -293,11 +308,20 @@ class WorkerProcess:
         if not reply.get("loaded"):
             raise raised(reply.get("error"))
 
-    def call(self, name: str, reference_sink: Callable[[list[str]], None], *args: Any, **kwargs: Any) -> Any:
-        """Run graded function ``name`` in the worker on the test's arguments (see the module)."""
+    def call(
+        self,
+        name: str,
+        reference_sink: Callable[[list[str]], None],
+        *args: Any,
+        driver: tuple[str, str] | None = None,
+        **kwargs: Any,
+    ) -> Any:
+        """Run graded function ``name`` in the worker on the test's arguments (see the module), or
+        ``driver(function, *args, **kwargs)`` there, ``driver`` a ``(module, name)`` it imports."""
         callbacks: list[Callable] = []
         leaves, objects = leaves_and_objects((args, kwargs))
-        reply = self.request({"op": "call", "name": name, "arguments": (args, kwargs)}, callbacks)
+        message = {"op": "call", "name": name, "arguments": (args, kwargs), "driver": driver}
+        reply = self.request(message, callbacks)
         used = reply.get("reference") or []
         if used:
             reference_sink([str(x) for x in used])

@@ -257,7 +257,7 @@ class Worker:
                 sys.path[:0] = [folder for folder in request.get("path", []) if folder not in sys.path]
                 self.load(request["module"], request["impl"], request["check_reference"], request["test"])
             elif request["op"] == "call":
-                self.call(request["name"], request["arguments"])
+                self.call(request["name"], request["arguments"], request.get("driver"))
             elif request["op"] == "gradient":
                 self.gradient(request["handle"], request["upstream"])
             else:
@@ -286,7 +286,12 @@ class Worker:
         self.module, self.test, self.refused = module, test, refused
         self.send({"loaded": True})
 
-    def call(self, name: str, arguments: tuple) -> None:
+    def call(self, name: str, arguments: tuple, driver: tuple[str, str] | None = None) -> None:
+        """Run graded function ``name`` on ``arguments``, or, given ``driver`` (a module and a
+        function the grader names), ``driver(function, *args, **kwargs)``: a test's loop that
+        calls the function thousands of times runs here, one round trip in all."""
+        import importlib
+
         from dh2_lite.course.reference_tripwire import reference_runs
 
         args, kwargs = arguments
@@ -300,6 +305,9 @@ class Worker:
             try:
                 if not callable(function):
                     raise AttributeError(f"the submission has no function {name}")
+                if driver is not None:
+                    args = (function, *args)
+                    function = getattr(importlib.import_module(driver[0]), driver[1])
                 reply["result"] = function(*args, **kwargs)
             except BaseException as error:  # noqa: BLE001  (sent back as data, raised there)
                 reply["error"] = error

@@ -74,6 +74,21 @@ def call(module: Any, name: str, hint: str, *args: Any, **kwargs: Any) -> Any:
         pytest.fail(explain(name, error, hint))
 
 
+def drive(module: Any, name: str, driver: Any, hint: str, *args: Any, **kwargs: Any) -> Any:
+    """``driver(module.<name>, *args, **kwargs)``, where the student's code runs (a test's loop of
+    thousands of calls: ``tabular_runs``); an error raised in it fails the test, naming the cause."""
+    driven = getattr(module, "driven", None)  # a plain module (the mutation table's) runs it here
+    run = (
+        driven(name, driver) if driven is not None else lambda *a, **k: driver(getattr(module, name), *a, **k)
+    )
+    try:
+        return run(*args, **kwargs)
+    except NotImplementedError:
+        raise
+    except Exception as error:
+        pytest.fail(explain(name, error, hint))
+
+
 def must_raise_value_error(module: Any, name: str, why: str, *args: Any, **kwargs: Any) -> None:
     """``module.<name>(*args)`` must raise ``ValueError``; else the test fails, saying ``why``."""
     function = getattr(module, name)

@@ -6,7 +6,8 @@ from collections import deque
 
 import numpy as np
 import pytest
-from student_calls import call
+from student_calls import call, drive
+from tabular_runs import q_learning_on_the_maze
 
 from dh2_lite.lessons.tabular import MAZE
 from dh2_lite.tasks.toy_envs import GridWorld
@@ -158,15 +159,9 @@ def test_q_learning_update_terminal_does_not_bootstrap(ex01):
 
 def test_q_learning_converges_on_gridworld(ex01):
     env = GridWorld(MAZE)
-    rng = np.random.default_rng(0)
-    Q = np.zeros((env.n_states, env.n_actions))
-    for _ in range(300):
-        state, done, steps = env.reset(), False, 0
-        while not done and steps < 200:
-            action = int(rng.integers(env.n_actions)) if rng.random() < 0.3 else int(np.argmax(Q[state]))
-            next_state, reward, done = env.step(action)
-            Q = call(ex01, "q_learning_update", Q_HINT, Q, state, action, reward, next_state, done, 0.5, 1.0)
-            state, steps = next_state, steps + 1
+    Q = drive(
+        ex01, "q_learning_update", q_learning_on_the_maze, Q_HINT, episodes=300, seed=0, alpha=0.5, gamma=1.0
+    )
     distance = shortest_path_lengths(env)
     assert np.isclose(Q[env.start].max(), -distance[env.start], atol=0.5), (
         f"after 300 ε-greedy episodes max_a Q(start, a) is {Q[env.start].max():.2f}, "
