@@ -256,6 +256,8 @@ class ForkServer:
         (a torch operation's OpenMP threads: a fork's next one would hang)."""
         if threading.active_count() > 1 or not 0 < thread_count() <= threads_before:
             return cls.spawned("torch" in sys.modules)
+        if "torch" in sys.modules:  # the tests use torch: the first optimiser's imports, made once for all
+            _preload_torch()
         ours, theirs = socket.socketpair()
         pid = os.fork()
         if pid == 0:
