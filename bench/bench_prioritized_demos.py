@@ -41,7 +41,6 @@ from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.errors import UserError
 from dh2_lite.experiments.cell_progress import run_history
 from dh2_lite.experiments.cell_runs import (
-    die_with_parent,
     evaluate_run,
     kept_curve,
     python_command,
@@ -60,6 +59,7 @@ from dh2_lite.experiments.table1_to_target import (
 from dh2_lite.json_output import to_json
 from dh2_lite.lessons.curve_noise import spread_after_target
 from dh2_lite.lessons.results import current_commit, machine
+from dh2_lite.process_links import stop_with_parent
 from dh2_lite.run.collection import EVAL_SEED
 from dh2_lite.run.folder_layout import holds_saved_run
 
@@ -197,7 +197,7 @@ def run(cells: list[PriorityCell], runs_dir: Path, table: Path, reuse: Path | No
         print(f"training {cell.name} ({cell.steps:,} steps)", file=sys.stderr, flush=True)
         demos = record_demonstrations(cell.env_id, runs_dir)
         process = subprocess.Popen(
-            train_command(cell, run_dir, demos), stdout=subprocess.DEVNULL, preexec_fn=die_with_parent
+            train_command(cell, run_dir, demos), stdout=subprocess.DEVNULL, preexec_fn=stop_with_parent
         )
         try:
             while process.poll() is None:

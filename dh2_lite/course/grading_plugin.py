@@ -46,9 +46,9 @@ from dh2_lite.course import report_channel
 from dh2_lite.course.exercises import EXERCISES
 from dh2_lite.course.implementation import GRADED_FUNCTIONS, resolve_impl
 from dh2_lite.course.remote_module import RemoteModule, WorkerProcess
-from dh2_lite.course.sandbox import set_dumpable
 from dh2_lite.course.worker_fork_server import ForkServer, thread_count
 from dh2_lite.errors import first_line
+from dh2_lite.process_links import set_dumpable
 
 GRADING_TIMEOUT_S = 60
 """Per-test limit in seconds unless ``--timeout`` is given (``grade`` passes its own)."""

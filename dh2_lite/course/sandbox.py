@@ -21,7 +21,6 @@ A grading process runs the student's code, so everything it may do is bounded he
 
 from __future__ import annotations
 
-import ctypes
 import os
 import resource
 import secrets
@@ -38,6 +37,7 @@ from pathlib import Path
 
 from dh2_lite.course.report_channel import REPORT_FD_ENV
 from dh2_lite.course.seccomp_filter import seccomp_fd
+from dh2_lite.process_links import die_with_parent
 
 RUN_TOKEN_ENV = "DH2_GRADE_RUN"
 """Each grading process's environment carries a random token: what is left of a run is found by it."""
@@ -146,24 +146,6 @@ def _course_paths() -> tuple[Path, ...]:
         if absolute.parts[:2] != ("/", "usr") and absolute not in found and absolute.is_dir():
             found.append(absolute)
     return tuple(found)
-
-
-def die_with_parent() -> None:
-    """In a child before it runs (``preexec_fn``): SIGKILL when its parent dies (``PR_SET_PDEATHSIG``,
-    Linux's; where the C library has no ``prctl`` the child is left as it is)."""
-    try:
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
-
-
-def set_dumpable(dumpable: bool) -> None:
-    """``prctl(PR_SET_DUMPABLE)``: a process that is not dumpable is closed to others of its user, no
-    ``ptrace`` and no ``/proc/<pid>/fd`` or ``/proc/<pid>/mem`` (left as it is without ``prctl``)."""
-    try:
-        ctypes.CDLL(None).prctl(4, int(dumpable), 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
 
 
 def _limit_child(parent: int) -> None:

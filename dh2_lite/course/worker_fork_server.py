@@ -43,7 +43,7 @@ import threading
 import time
 import traceback
 
-from dh2_lite.course.sandbox import die_with_parent, set_dumpable
+from dh2_lite.process_links import die_with_parent, set_dumpable
 
 SERVER_COMMAND = "from dh2_lite.course.worker_fork_server import serve; serve({}, {}, {})"
 

@@ -8,9 +8,7 @@ their cells from these, so a cell means the same in every one.
 
 from __future__ import annotations
 
-import ctypes
 import json
-import signal
 import subprocess
 import sys
 from collections.abc import Callable, Mapping
@@ -68,14 +66,6 @@ def row_curve(row: dict) -> list[dict]:
 
 def python_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "dh2_lite", *args]
-
-
-def die_with_parent() -> None:
-    """In a child: get SIGTERM when the reproduction itself dies (even by SIGKILL), on Linux."""
-    try:
-        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def train_arguments(

@@ -37,7 +37,6 @@ from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.experiments import cell_runs
 from dh2_lite.experiments.cell_progress import CellBars, run_history
 from dh2_lite.experiments.cell_runs import (
-    die_with_parent,
     evaluate_run,
     kept_curve,
     python_command,
@@ -48,6 +47,7 @@ from dh2_lite.experiments.cell_scheduler import run_cell_processes
 from dh2_lite.experiments.ten_minute_table import SERIAL_CELLS, finish_seconds
 from dh2_lite.json_output import to_json
 from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, machine
+from dh2_lite.process_links import stop_with_parent
 from dh2_lite.rl.config import DEMONSTRATION_ALGORITHMS
 from dh2_lite.run.collection import EVAL_SEED
 from dh2_lite.run.folder_layout import holds_saved_run
@@ -347,7 +347,7 @@ def run_to_target(
             demos[cell.env_id] = record_demonstrations(cell.env_id, runs_dir)
         demo_file = demos.get(cell.env_id) if cell.algo in DEMONSTRATION_ALGORITHMS else None
         command = _train_command(cell, run_dir, demo_file)
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=die_with_parent)
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=stop_with_parent)
         bars.start(cell.name, run_dir, cell.steps_cap)
         return process
 

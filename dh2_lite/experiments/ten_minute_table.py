@@ -28,7 +28,6 @@ from pathlib import Path
 from dh2_lite.atomic_files import atomic_write_bytes
 from dh2_lite.experiments.cell_progress import CellBars, run_history
 from dh2_lite.experiments.cell_runs import (
-    die_with_parent,
     evaluate_run,
     kept_curve,
     python_command,
@@ -40,6 +39,7 @@ from dh2_lite.experiments.cell_runs import (
 from dh2_lite.experiments.cell_scheduler import run_cell_processes
 from dh2_lite.json_output import to_json
 from dh2_lite.lessons.results import PAPER_TABLE_1, current_commit, group_over_seeds, machine
+from dh2_lite.process_links import stop_with_parent
 from dh2_lite.rl.config import DEMONSTRATION_ALGORITHMS
 from dh2_lite.run.folder_layout import holds_saved_run
 from dh2_lite.tasks.envs import FETCH_ENV_IDS
@@ -150,7 +150,7 @@ def _train_command(cell: Cell, run_dir: Path, demos: Path | None) -> list[str]:
 def start_training_process(command: list[str]) -> subprocess.Popen:
     """One cell's ``train`` process (``command``: its argv), dying with this one. ``run_cells`` looks
     it up when it starts a cell, so a test can put another in its place (a finished run copied in)."""
-    return subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=die_with_parent)
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL, preexec_fn=stop_with_parent)
 
 
 def run_cells(

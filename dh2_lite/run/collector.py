@@ -48,7 +48,6 @@ actor are a few hundred kB; ``bench/bench_pipeline.py`` times the transfer).
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import multiprocessing
 import signal
 import sys
@@ -64,6 +63,7 @@ import numpy as np
 import torch
 
 from dh2_lite.errors import UserError, first_line
+from dh2_lite.process_links import die_with_parent
 from dh2_lite.rl.agent import DDPGAgent
 from dh2_lite.rl.dimensions import EnvDimensions
 from dh2_lite.rl.exploration import Exploration
@@ -82,8 +82,6 @@ COLLECTION_STREAM = 1
 START_METHOD = "fork" if sys.platform.startswith("linux") else "spawn"
 """Forked on Linux: the child inherits the imports and starts in milliseconds. Elsewhere (macOS,
 Windows) fork is unsafe or missing, and a spawned child imports for a second or two."""
-
-_PR_SET_PDEATHSIG = 1
 
 
 SILENCE_S = 600.0
@@ -298,9 +296,7 @@ def _serve(connection: Connection, task: _CollectorTask) -> None:
     """The collector's main loop: play what is asked for, test in the idle time, until told to stop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the learner stops the run, after saving
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    die_with_parent()
     torch.set_num_threads(1)
     try:
         _serve_requests(connection, task)
