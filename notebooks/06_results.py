@@ -80,9 +80,10 @@ print(
 # selection episodes confirm the crossing (`reproduce --to-target --confirm 100`,
 # `results/table1_confirmed.md`, still training): on FetchPush it stopped the paper's DH² at
 # 182,800, 190,000 and 186,000 steps (seeds 0–2; first crossings 138,800, 120,000 and
-# 132,000), held-out 0.93, 0.97 and 0.97. The sentences below are written from
-# `results/table1_to_target.json`, so they say what the table holds, including what is not
-# measured yet.
+# 132,000), held-out 0.93, 0.97 and 0.97; on FetchPickAndPlace at 126,000, 156,000 and 122,000
+# (first crossings 106,000, 146,000 and 102,000), held-out 0.92, 0.90 and 0.86. The sentences
+# below are written from `results/table1_to_target.json`, so they say what the table holds,
+# including what is not measured yet.
 
 # %%
 from dh2_lite.experiments.table1_to_target import read_rows
