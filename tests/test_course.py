@@ -233,12 +233,11 @@ def test_grade_class_full_marks_zero_and_a_timed_out_row(tmp_path: Path):
             "--csv",
             str(gradebook),
             "--timeout",
-            "10",  # each of cy's tests would hang 10 s: 8 tests, far past the student's limit
+            "5",  # each of cy's tests would hang 5 s: 8 tests, far past the student's limit
             "--student-timeout",
-            # ada's and bob's grading of ex01 fits in it (no torch; ada's longest test makes some 9,000
-            # calls of her function, each a round trip to the process her code runs in: 3 s on a
-            # loaded 2-core machine); cy's does not
-            "20",
+            # ada's and bob's grading of ex01 fits in it (no torch, one round trip per call: 1.7 s
+            # for `grade ex01` alone on the 2-core machine shared with a training); cy's does not
+            "10",
         ],
         cwd=ROOT,
         env=dict(os.environ, DH2_TIMED_OUT_TEST=mark.split("=")[1]),
