@@ -1,15 +1,16 @@
 """``python -m dh2_lite grade``: run the grading tests and score a student, or a whole class.
 
 The grading tests live in ``tests/grading/test_exNN_*.py``, one marker per
-exercise (``dh2_lite.course.grading_plugin``). Each exercise runs in a *subprocess*
-of its own (pytest with pytest-timeout, method ``signal``), so a function stuck in
-an infinite loop fails its own test after ``--timeout`` seconds and the rest still
-run, an ``os._exit`` costs that exercise only, and nothing a student's code does
-can crash this process. The processes run in a sandbox where ``bwrap`` exists
+exercise (``dh2_lite.course.grading_plugin``). A student's exercises are graded in one
+*subprocess* (pytest with pytest-timeout, method ``signal``), and each exercise's code runs
+in a worker process of its own (``course.remote_module``), so a function stuck in an
+infinite loop fails its own test after ``--timeout`` seconds and the rest still run, an
+``os._exit`` costs that exercise only, and nothing a student's code does can crash this
+process. The grading process runs in a sandbox where ``bwrap`` exists
 (``course.sandbox``), from a fresh copy of the tests checked by hash
-(``course.grading_copies``), and report on a descriptor no submission can name
-(``course.report_channel``). One student's processes share one time limit, so
-one student's crash or hang costs that student's row only. A graded function
+(``course.grading_copies``), and reports on a descriptor no submission can name
+(``course.report_channel``). It has one time limit, so one student's crash or hang costs
+that student's row only. A graded function
 that is the library's own earns nothing (``uses the reference``) except in the
 repository's ``solutions/`` or with ``--allow-reference``.
 
@@ -34,7 +35,6 @@ import re
 import stat
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from dh2_lite.course import report_channel
@@ -109,9 +109,9 @@ def available_exercises() -> list[str]:
 
 
 def pytest_command(
-    exercise: str, tests: list[Path], timeout_s: int, ini: Path, verbose: bool = False
+    exercises: list[str], tests: list[Path], timeout_s: int, ini: Path, verbose: bool = False
 ) -> list[str]:
-    """The pytest command line that grades ``exercise`` from the test files or folders ``tests``.
+    """The pytest command line that grades ``exercises`` from the test files or folders ``tests``.
 
     No report file: the plugin writes the report to an inherited descriptor (``course.report_channel``).
     The implementation travels as ``DH2_IMPL`` (``grading_plugin.implementation_under_test``).
@@ -130,7 +130,7 @@ def pytest_command(
         "--no-header",
         "-rN",
         "-m",
-        exercise,
+        " or ".join(exercises),
         "-s",  # no capture: a submission's output goes to grade, which keeps its end, not to memory here
     ]
     return command
@@ -214,9 +214,9 @@ def grade(
     allow_reference: bool = False,
     originals: TestFiles | None = None,
 ) -> GradeReport:
-    """Run the grading tests for ``exercises`` (all if empty) on ``impl``: one process per exercise.
+    """Run the grading tests for ``exercises`` (all if empty) on ``impl``, in one grading process.
 
-    Each process runs sandboxed where ``bwrap`` exists (``course.sandbox``), from a
+    The process runs sandboxed where ``bwrap`` exists (``course.sandbox``), from a
     fresh copy of the tests (``course.grading_copies``); a change to the tests marks
     the student ``tampering: test files changed``, with no points.
 
@@ -241,13 +241,10 @@ def grade(
     environment["DH2_IMPL"] = str(folder)
     if not reference_allowed(folder, allow_reference):
         environment[CHECK_REFERENCE_ENV] = "1"
-    deadline = None if process_timeout_s is None else time.monotonic() + process_timeout_s
-    problems: list[str] = []
     refused = submission_problems(folder)
     if refused:
-        empty = {name: ExerciseScore() for name in wanted}
         shown = "; ".join(refused[:5]) + (f" and {len(refused) - 5} more" if len(refused) > 5 else "")
-        return GradeReport(str(folder), empty, f"refused: {shown}", "", sandbox="not run")
+        return GradeReport(str(folder), scores, f"refused: {shown}", "", sandbox="not run")
     with stop_signals_raise(), tempfile.TemporaryDirectory(prefix="dh2-grade-") as scratch_name:
         bwrap = bwrap_path()  # inside: its probe is a process, and a stop that comes during it counts
         sandbox = "bubblewrap" if bwrap else "unconfined"
@@ -256,54 +253,44 @@ def grade(
         (scratch / "pytest.ini").write_text("[pytest]\n")
         inside = SANDBOX_TMP if bwrap else scratch  # where the child sees the scratch folder
         binds = [(scratch, SANDBOX_TMP), (folder, folder)]
-        for exercise in wanted:
-            tests = [
-                inside / "tests" / "grading" / name
-                for name in sorted(originals.grading)
-                if (match := EXERCISE_PATTERN.match(name)) and match.group(1) == exercise
-            ]
-            tests += [inside / "tests" / "extra"] if extra is not None else []
-            remaining = None if deadline is None else deadline - time.monotonic()
-            if remaining is not None and remaining <= 0:
-                finished = None
-            else:
-                command = pytest_command(exercise, tests, timeout_s, inside / "pytest.ini", verbose)
-                with seccomp_fd() as seccomp:
-                    finished = run_contained(
-                        sandboxed(command, binds, bwrap, seccomp),
-                        scratch,
-                        environment,
-                        remaining,
-                        sys.stderr if verbose else None,
-                        pass_fds=() if seccomp is None or not bwrap else (seccomp,),
-                    )
-            changed = originals.restore_originals() or copy_digest(scratch / "tests") != before
-            if changed:
-                empty = {name: ExerciseScore() for name in wanted}
-                return GradeReport(str(folder), empty, "tampering: test files changed", "", sandbox)
-            if finished is None or finished.returncode is None:
-                empty = {name: ExerciseScore() for name in wanted}
-                return GradeReport(
-                    str(folder), empty, "timed out", f"stopped after {process_timeout_s:.0f} s", sandbox
-                )
-            report = report_channel.parse(finished.report)
-            if not report.collected and (not report.ended or finished.returncode not in (0, 1, 5)):
-                tail = finished.output[-2000:]
-                detail = f"pytest exit code {finished.returncode} ({exercise}): {tail}"
-                return GradeReport(str(folder), scores, "did not run", detail, sandbox)
-            scores[exercise] = _score(report)
-            problems += _problems(exercise, report, finished.returncode)
-    prefix = report_channel.REFERENCE_PREFIX
-    used = [problem[len(prefix) :] for problem in problems if problem.startswith(prefix)]
-    problems = [problem for problem in problems if not problem.startswith(prefix)]
-    problems += [prefix + ", ".join(sorted({n for names in used for n in names.split(", ")}))] if used else []
+        tests = [
+            inside / "tests" / "grading" / name
+            for name in sorted(originals.grading)
+            if (match := EXERCISE_PATTERN.match(name)) and match.group(1) in wanted
+        ]
+        tests += [inside / "tests" / "extra"] if extra is not None else []
+        command = pytest_command(wanted, tests, timeout_s, inside / "pytest.ini", verbose)
+        with seccomp_fd() as seccomp:
+            finished = run_contained(
+                sandboxed(command, binds, bwrap, seccomp),
+                scratch,
+                environment,
+                process_timeout_s,
+                sys.stderr if verbose else None,
+                pass_fds=() if seccomp is None or not bwrap else (seccomp,),
+            )
+        changed = originals.restore_originals() or copy_digest(scratch / "tests") != before
+        if changed:
+            return GradeReport(str(folder), scores, "tampering: test files changed", "", sandbox)
+        if finished.returncode is None:
+            stopped = f"stopped after {process_timeout_s:.0f} s"
+            return GradeReport(str(folder), scores, "timed out", stopped, sandbox)
+        report = report_channel.parse(finished.report)
+        if not report.collected and (not report.ended or finished.returncode not in (0, 1, 5)):
+            detail = f"pytest exit code {finished.returncode}: {finished.output[-2000:]}"
+            return GradeReport(str(folder), scores, "did not run", detail, sandbox)
+        scores = {exercise: _score(report, exercise) for exercise in wanted}
+        problems = _problems(report, finished.returncode)
     status = "; ".join(dict.fromkeys(problems)) if problems else "graded"
     return GradeReport(str(folder), scores, status, sandbox=sandbox)
 
 
-def _score(report: report_channel.ChannelReport) -> ExerciseScore:
+def _score(report: report_channel.ChannelReport, exercise: str) -> ExerciseScore:
+    """``exercise``'s tests in the report: how many, how many passed, the failing ones' first lines."""
     score = ExerciseScore()
     for test, name in report.names.items():
+        if report.collected.get(test) != exercise:
+            continue
         score.tests += 1
         message = "tampering: the report was forged" if report.forged else report.outcome(test)
         if message is None:
@@ -313,16 +300,16 @@ def _score(report: report_channel.ChannelReport) -> ExerciseScore:
     return score
 
 
-def _problems(exercise: str, report: report_channel.ChannelReport, returncode: int) -> list[str]:
+def _problems(report: report_channel.ChannelReport, returncode: int) -> list[str]:
     """What the status says beside ``graded``: tampering, the reference used, a process that stopped early."""
-    problems = [f"tampering: {exercise}'s report was forged ({report.forged[0]})"] if report.forged else []
+    problems = [f"tampering: the report was forged ({report.forged[0]})"] if report.forged else []
     if not report.ended:
         how = f"was killed by signal {-returncode}" if returncode < 0 else f"exited with code {returncode}"
         kind = "tampering" if returncode == 0 else "crashed"
-        problems.append(f"{kind}: {exercise}'s grading process {how} before its tests finished")
+        problems.append(f"{kind}: the grading process {how} before its tests finished")
     messages = list(report.failures.values())
     if any(message.startswith("tampering:") for message in messages):
-        problems.append(f"tampering: {exercise}'s tests found replaced functions or test code")
+        problems.append("tampering: the tests found replaced functions or test code")
     used = sorted(
         {
             name.strip()
@@ -356,7 +343,7 @@ def grade_class(
     progress: bool = True,
     allow_reference: bool = False,
 ) -> dict[str, GradeReport]:
-    """Grade every submission under ``class_dir``, each in its own processes and time limit.
+    """Grade every submission under ``class_dir``, each in its own grading process and time limit.
 
     The tests are read once, here: every student is graded from a copy of the same bytes.
     """
