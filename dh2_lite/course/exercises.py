@@ -28,9 +28,10 @@ class Exercise:
     """Graded functions of other exercises whose library definitions this exercise's functions may
     run (the exercise hands them in); any other library graded function run from a student's graded
     function fails its test, ``uses the reference`` (``course.reference_tripwire``)."""
-    uses_torch: bool = False
-    """Whether its functions take and return torch tensors: the grader's worker process for it
-    imports torch as it starts (``course.grading_plugin``), beside the grader's own start."""
+    steps_optimizers: bool = False
+    """Whether its graded functions step a torch optimiser they are handed (exercises 5 and 7): a
+    step imports ``torch._dynamo`` (1.56 s), so the grader imports it once before its workers are
+    forked (``course.worker_fork_server``) rather than each process on its own."""
 
 
 EXERCISE_2 = ("td_target", "critic_loss", "actor_loss", "soft_update_")
@@ -59,7 +60,6 @@ EXERCISES: tuple[Exercise, ...] = (
             "actor_loss": "dh2_lite.rl.losses",
             "soft_update_": "dh2_lite.rl.losses",
         },
-        uses_torch=True,
     ),
     Exercise(
         "ex03",
@@ -85,7 +85,6 @@ EXERCISES: tuple[Exercise, ...] = (
             "dh2_actor_loss": "dh2_lite.rl.losses",
         },
         EXERCISE_2,  # DH²'s actor loss adds to DDPG's (exercise 2), which the lesson imports
-        uses_torch=True,
     ),
     Exercise(
         "ex05",
@@ -94,7 +93,7 @@ EXERCISES: tuple[Exercise, ...] = (
         15,
         {"critic_update": "dh2_lite.lessons.classic_ddpg"},
         EXERCISE_2,  # the bug is in the shapes and the gradient's path, not in exercise 2's losses
-        uses_torch=True,
+        steps_optimizers=True,
     ),
     Exercise(
         "ex06",
@@ -116,7 +115,7 @@ EXERCISES: tuple[Exercise, ...] = (
         {"update_step": "dh2_lite.rl.update_step"},
         # ``parts`` holds the losses ("every loss is already written"): the library's, in the tests
         (*EXERCISE_2, "q_filter", "bc_loss", "dh2_actor_loss"),
-        uses_torch=True,
+        steps_optimizers=True,
     ),
 )
 """Every exercise, in course order."""

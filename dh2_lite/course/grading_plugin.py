@@ -43,7 +43,7 @@ from typing import Any
 import pytest
 
 from dh2_lite.course import report_channel
-from dh2_lite.course.exercises import EXERCISES
+from dh2_lite.course.exercises import BY_ID, EXERCISES
 from dh2_lite.course.implementation import GRADED_FUNCTIONS, resolve_impl
 from dh2_lite.course.remote_module import RemoteModule, WorkerProcess
 from dh2_lite.course.worker_fork_server import ForkServer, thread_count
@@ -318,11 +318,12 @@ _FORK_SERVER: list[ForkServer] = []
 """The process the workers are forked from (``course.worker_fork_server``), made once collected."""
 
 
-def _fork_server() -> ForkServer:
-    """The first is a fork of this process as collected; one made later, after tests ran here, is
-    a fresh ``python``."""
+def _fork_server(exercise_ids: set[str] = frozenset()) -> ForkServer:
+    """The first is a fork of this process as collected (with an optimiser's imports where one of
+    ``exercise_ids`` steps optimisers); one made later, after tests ran here, is a fresh ``python``."""
     if not _FORK_SERVER:
-        _FORK_SERVER.append(ForkServer.forked_here(_STATE["threads"]))
+        optimizers = any(BY_ID[exercise].steps_optimizers for exercise in exercise_ids if exercise in BY_ID)
+        _FORK_SERVER.append(ForkServer.forked_here(_STATE["threads"], optimizers))
     elif not _FORK_SERVER[0].alive():
         _FORK_SERVER[:] = [ForkServer.spawned("torch" in sys.modules)]
     return _FORK_SERVER[0]
@@ -340,6 +341,7 @@ def _worker_for(module_name: str) -> WorkerProcess:
 def _start_workers(exercise_ids: set[str]) -> None:
     """A worker for each of these exercises, asked for now: each is a fork of one made of this
     process as collected, with its imports (``course.worker_fork_server``), none of its tests run."""
+    _fork_server(exercise_ids)
     for exercise in EXERCISES:
         if exercise.id in exercise_ids:
             _worker_for(exercise.module)

@@ -250,13 +250,14 @@ class ForkServer:
         self.returncode: int | None = None
 
     @classmethod
-    def forked_here(cls, threads_before: int) -> ForkServer:
+    def forked_here(cls, threads_before: int, optimizers: bool = False) -> ForkServer:
         """A fork of this process (see the module), or ``spawned`` where that is not safe: where
         Python runs other threads, or a thread has started since there were ``threads_before``
-        (a torch operation's OpenMP threads: a fork's next one would hang)."""
+        (a torch operation's OpenMP threads: a fork's next one would hang). ``optimizers``: the
+        workers will step optimisers, so an optimiser's imports are made here first, once for all."""
         if threading.active_count() > 1 or not 0 < thread_count() <= threads_before:
             return cls.spawned("torch" in sys.modules)
-        if "torch" in sys.modules:  # the tests use torch: the first optimiser's imports, made once for all
+        if optimizers:
             _preload_torch()
         ours, theirs = socket.socketpair()
         pid = os.fork()

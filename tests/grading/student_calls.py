@@ -89,6 +89,18 @@ def drive(module: Any, name: str, driver: Any, hint: str, *args: Any, **kwargs: 
         pytest.fail(explain(name, error, hint))
 
 
+def descend(parameters: list, lr: float) -> None:
+    """One gradient-descent step, ``θ ← θ − lr ∇θ``, then the gradients cleared: ``torch.optim.SGD``'s
+    step without momentum, written out, because an optimiser's ``step()`` imports ``torch._dynamo``
+    (1.56 s) in a grading process whose exercise steps no optimiser of its own."""
+    import torch
+
+    with torch.no_grad():
+        for parameter in parameters:
+            parameter -= lr * parameter.grad
+            parameter.grad = None
+
+
 def must_raise_value_error(module: Any, name: str, why: str, *args: Any, **kwargs: Any) -> None:
     """``module.<name>(*args)`` must raise ``ValueError``; else the test fails, saying ``why``."""
     function = getattr(module, name)

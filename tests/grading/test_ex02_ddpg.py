@@ -6,7 +6,7 @@ import copy
 
 import pytest
 import torch
-from student_calls import backward, call, must_raise_value_error, tensor
+from student_calls import backward, call, descend, must_raise_value_error, tensor
 from torch import nn
 
 pytestmark = pytest.mark.ex02
@@ -83,12 +83,10 @@ def test_actor_loss_sign(ex02):
 def test_actor_loss_gradient_moves_action_uphill(ex02):
     # Q(a) = −(a − 0.5)², maximised at a = 0.5; gradient descent on the actor loss must head there.
     action = torch.zeros(8, 1, requires_grad=True)
-    optimizer = torch.optim.SGD([action], lr=0.5)
     for _ in range(50):
         loss = call(ex02, "actor_loss", ACTOR_HINT, -((action - 0.5) ** 2).squeeze(-1))
-        optimizer.zero_grad()
         backward(loss, "actor_loss", "the actor learns through Q(s, μ(s)): keep its gradient (no .detach())")
-        optimizer.step()
+        descend([action], lr=0.5)
     assert torch.allclose(action, torch.full_like(action, 0.5), atol=1e-3), (
         "descending the actor loss should move actions to the critic's maximum 0.5; got "
         f"{action[0].item():.3f}"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from student_calls import backward, call, must_raise_value_error, tensor
+from student_calls import backward, call, descend, must_raise_value_error, tensor
 
 pytestmark = pytest.mark.ex04
 
@@ -162,7 +162,6 @@ def test_dh2_actor_loss_pulls_actor_towards_better_demos(ex04):
     # A linear actor on one state; the demo action 0.8 is better than what the actor does (Q-filter keeps it).
     torch.manual_seed(0)
     actor = torch.nn.Linear(1, 1)
-    optimizer = torch.optim.SGD(actor.parameters(), lr=0.1)
     state = torch.ones(1, 1)
     for _ in range(200):
         policy_action = actor(state)
@@ -177,9 +176,8 @@ def test_dh2_actor_loss_pulls_actor_towards_better_demos(ex04):
             torch.tensor([True]),
             bc_weight=1.0,
         )
-        optimizer.zero_grad()
         backward(loss, "dh2_actor_loss", "the BC term trains the actor through μ(s): keep its gradient")
-        optimizer.step()
+        descend(list(actor.parameters()), lr=0.1)
     assert abs(actor(state).item() - 0.8) < 1e-2, (
         "the BC term must pull μ(s) to the demonstrated action where the demo is better"
     )
