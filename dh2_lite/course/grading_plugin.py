@@ -37,6 +37,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+from collections.abc import Set as AbstractSet
 from pathlib import Path
 from typing import Any
 
@@ -318,7 +319,7 @@ _FORK_SERVER: list[ForkServer] = []
 """The process the workers are forked from (``course.worker_fork_server``), made once collected."""
 
 
-def _fork_server(exercise_ids: set[str] = frozenset()) -> ForkServer:
+def _fork_server(exercise_ids: AbstractSet[str] = frozenset()) -> ForkServer:
     """The first is a fork of this process as collected (with an optimiser's imports where one of
     ``exercise_ids`` steps optimisers); one made later, after tests ran here, is a fresh ``python``."""
     if not _FORK_SERVER:
