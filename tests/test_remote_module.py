@@ -264,6 +264,7 @@ server.close()
 """
 
 
+@pytest.mark.slow  # three fresh pythons that import torch: 3-7 s each
 @pytest.mark.parametrize(("step", "how"), [("none", "forked"), ("thread", "spawned"), ("openmp", "spawned")])
 def test_the_server_is_a_fork_only_of_a_process_that_runs_no_new_thread(tmp_path: Path, step: str, how: str):
     """A fork of a process with another Python thread may deadlock, and after a torch operation on
