@@ -8,7 +8,8 @@ so both get the same things:
   the implementation under test (``--impl``, else ``DH2_IMPL``, else
   ``solutions``) as a ``course.remote_module.RemoteModule``: the submission is
   loaded, afresh for each test, in a worker process of its own
-  (``course.submission_worker``), never in this one. Its functions run there; what
+  (``course.submission_worker``, forked from a copy of this process made when the
+  tests are collected: ``course.worker_fork_server``), never in this one. Its functions run there; what
   they return and what they leave in their arguments comes back as data
   (``course.wire_format``), gradients included, so nothing the student's code does
   (replacing numpy, pytest or this plugin, writing to descriptors, exit handlers)
@@ -23,7 +24,7 @@ so both get the same things:
   is different when it runs (an instructor's test folder that patches them);
 * when ``grade`` runs it (``-p dh2_lite.course.grading_plugin``): the report,
   written to an inherited descriptor, never a file (``course.report_channel``),
-  which the workers do not inherit and, this process being made non-dumpable
+  which the workers close (nor keep its number) and, this process being made non-dumpable
   (``PR_SET_DUMPABLE``), cannot open through ``/proc``; and, unless the reference is
   allowed, a graded function that is the library's own fails the tests that call it,
   ``uses the reference: <name>`` (``course.reference_check``), and so does a test in
