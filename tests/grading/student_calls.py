@@ -63,15 +63,20 @@ def explain(name: str, error: BaseException, hint: str) -> str:
     )
 
 
-def call(module: Any, name: str, hint: str, *args: Any, **kwargs: Any) -> Any:
-    """``module.<name>(*args, **kwargs)``; an error raised inside it fails the test, naming the cause."""
-    function = getattr(module, name)
+def _naming_the_cause(name: str, hint: str, function: Any, *args: Any, **kwargs: Any) -> Any:
+    """``function(*args, **kwargs)``, which runs graded function ``name``; an error raised inside it
+    fails the test, naming the cause (``NotImplementedError`` passes through)."""
     try:
         return function(*args, **kwargs)
     except NotImplementedError:
         raise
     except Exception as error:
         pytest.fail(explain(name, error, hint))
+
+
+def call(module: Any, name: str, hint: str, *args: Any, **kwargs: Any) -> Any:
+    """``module.<name>(*args, **kwargs)``; an error raised inside it fails the test, naming the cause."""
+    return _naming_the_cause(name, hint, getattr(module, name), *args, **kwargs)
 
 
 def drive(module: Any, name: str, driver: Any, hint: str, *args: Any, **kwargs: Any) -> Any:
@@ -81,12 +86,7 @@ def drive(module: Any, name: str, driver: Any, hint: str, *args: Any, **kwargs: 
     run = (
         driven(name, driver) if driven is not None else lambda *a, **k: driver(getattr(module, name), *a, **k)
     )
-    try:
-        return run(*args, **kwargs)
-    except NotImplementedError:
-        raise
-    except Exception as error:
-        pytest.fail(explain(name, error, hint))
+    return _naming_the_cause(name, hint, run, *args, **kwargs)
 
 
 def descend(parameters: list, lr: float) -> None:
